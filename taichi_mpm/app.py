@@ -1,0 +1,198 @@
+"""Runs and comparisons into output folders: scenario -> solver -> driver -> files.
+
+This is the layer the CLI and the demos call. It assumes ``ti.init`` was done
+(see :func:`taichi_mpm.cli.init_taichi`).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import taichi as ti
+
+from . import __version__
+from .config import Config, Support
+from .diagnostics import stress_extremes, wrong_signed_shear
+from .driver import Record, simulate
+from .output import read_history, write_history, write_json, write_points
+from .reference import Cantilever
+from .scenarios import build_solver
+from .schemes import Scheme
+
+log = logging.getLogger(__name__)
+
+
+class OutputExistsError(RuntimeError):
+    """The output folder exists and is not empty, and overwriting was not asked for."""
+
+
+@dataclass
+class RunResult:
+    """What one run produced."""
+
+    summary: dict
+    folder: Path
+    final: object = None  # Snapshot at the end (or the last good one)
+    records: list[Record] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run reached t_end without failure."""
+        return self.summary["status"] == "ok"
+
+
+def prepare_folder(folder: Path, overwrite: bool) -> None:
+    """Create ``folder``; refuse a non-empty existing one unless ``overwrite``."""
+    folder = Path(folder)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        if not overwrite:
+            raise OutputExistsError(f"output folder '{folder}' exists and is not empty; "
+                                    "pass --overwrite to replace it")
+        if folder.is_dir():
+            shutil.rmtree(folder)
+        else:
+            folder.unlink()
+    folder.mkdir(parents=True, exist_ok=True)
+
+
+def json_safe(value: object) -> object:
+    """Replace non-finite floats by strings so the JSON stays strict."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "inf" if value > 0 else ("-inf" if value < 0 else "nan")
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
+             frames: bool = True) -> RunResult:
+    """Run one scheme on one configuration and write the output contract into ``folder``.
+
+    The folder must exist (see :func:`prepare_folder`).
+    """
+    from .render import write_frames  # matplotlib only when a run writes files
+
+    folder = Path(folder)
+    start = time.perf_counter()
+    solver = build_solver(config, scheme)
+    solver.compile()
+    startup = time.perf_counter() - start
+    records: list[Record] = []
+    frame_snaps = []
+    last_good = None
+    failure = None
+    for record in simulate(solver, frames=True):
+        if record.failure is not None:
+            failure = record.failure
+            break
+        records.append(record)
+        if record.snapshot is not None:
+            last_good = record.snapshot
+            if frames:
+                frame_snaps.append(record.snapshot)
+    wall = records[-1].wall_time_s if failure is None else record.wall_time_s
+    final = last_good
+    write_history(folder / "history.csv", records)
+    write_points(folder / "points_final.npz", final)
+    n_frames = 0
+    if frames:
+        title = f"{scheme.label}, {scenario}"
+        spacing = config.cell_size / config.points_per_cell
+        n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))
+    totals = records[-1].totals
+    summary = {
+        "status": "ok" if failure is None else "failed",
+        "scenario": scenario,
+        "scheme": scheme.label,
+        "parameters": config.to_dict(),
+        "dt": solver.dt,
+        "critical_dt": config.critical_dt,
+        "steps": records[-1].step,
+        "t_end": records[-1].t,
+        "n_points": solver.state.n_points,
+        "stress_extremes": stress_extremes(final),
+        "tip_deflection": totals.tip_deflection,
+        "energy": {"kinetic": totals.kinetic, "strain": totals.strain,
+                   "gravity_work": totals.gravity_work,
+                   "plastic_dissipation": totals.plastic_dissipation,
+                   "balance_error": totals.balance_error,
+                   "balance_error_relative": (totals.balance_error / totals.gravity_work
+                                              if totals.gravity_work else 0.0)},
+        "wrong_signed_shear": wrong_signed_shear(final),
+        "wall_time_s": wall,
+        "startup_s": startup,
+        "frames": n_frames,
+        "taichi_version": ".".join(str(v) for v in ti.__version__),
+        "arch": str(ti.lang.impl.current_cfg().arch).split(".")[-1],
+        "precision": "f64" if ti.lang.impl.current_cfg().default_fp == ti.f64 else "f32",
+        "fused_kernels": solver.fused,
+        "package_version": __version__,
+    }
+    if config.support is Support.CLAMPED_LEFT:
+        beam = Cantilever.from_config(config)
+        summary["reference"] = {
+            "tip_deflection_static_timoshenko": beam.tip_deflection_timoshenko(),
+            "tip_deflection_dynamic_timoshenko": float(beam.tip_deflection_dynamic(records[-1].t)[0]),
+            "first_frequency_rad_s": float(beam.frequencies()[0]),
+            "note": "elastic Timoshenko beam model; not a reference for plastic runs",
+        }
+    if failure is not None:
+        step, reason = failure
+        summary["failure"] = {"step": step, "t": step * solver.dt, "reason": reason}
+        summary["steps"] = records[-1].step
+    write_json(folder / "summary.json", json_safe(summary))
+    return RunResult(summary=summary, folder=folder, final=final, records=records)
+
+
+def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder: Path,
+                    frames: bool = True) -> dict[str, RunResult]:
+    """Run every scheme into ``folder/<scheme>/`` and draw the side-by-side figures."""
+    from .render import comparison_figure, energy_figure, tip_figure
+
+    folder = Path(folder)
+    results = {}
+    for scheme in schemes:
+        sub = folder / scheme.label
+        sub.mkdir(parents=True, exist_ok=True)
+        results[scheme.label] = run_case(config, scheme, scenario, sub, frames=frames)
+    spacing = config.cell_size / config.points_per_cell
+    comparison_figure({k: r.final for k, r in results.items()}, folder / "comparison.png",
+                      scenario, spacing)
+    histories = {k: read_history(r.folder / "history.csv") for k, r in results.items()}
+    energy_figure(histories, folder / "energy.png", scenario)
+    reference = static = None
+    if config.support is Support.CLAMPED_LEFT and not config.is_plastic:
+        import numpy as np
+
+        beam = Cantilever.from_config(config)
+        t = np.linspace(0.0, max(h["t"][-1] for h in histories.values()), 400)
+        reference = (t, beam.tip_deflection_dynamic(t))
+        static = beam.tip_deflection_timoshenko()
+    tip_figure(histories, folder / "tip.png", scenario, reference, static)
+    write_json(folder / "comparison.json",
+               json_safe({"scenario": scenario, "schemes": [s.label for s in schemes],
+                          "summaries": {k: r.summary for k, r in results.items()}}))
+    return results
+
+
+def summary_table(results: dict[str, RunResult]) -> str:
+    """A Markdown table of the headline numbers of each scheme."""
+    head = ("| scheme | status | tip deflection (m) | sxx min/max (Pa) | sxy min/max (Pa) | "
+            "mises max (Pa) | wrong-signed sxy (vol. frac.) | energy balance error (rel.) | "
+            "stepping wall (s) |")
+    lines = [head, "|" + "---|" * 9]
+    for label, r in results.items():
+        s = r.summary
+        ext = s["stress_extremes"]
+        lines.append(
+            f"| {label} | {s['status']} | {s['tip_deflection']:.5g} | "
+            f"{ext['sxx'][0]:.4g} / {ext['sxx'][1]:.4g} | {ext['sxy'][0]:.4g} / {ext['sxy'][1]:.4g} | "
+            f"{ext['mises'][1]:.4g} | {s['wrong_signed_shear']['volume_fraction']:.3f} | "
+            f"{s['energy']['balance_error_relative']:.2e} | {s['wall_time_s']:.3f} |")
+    return "\n".join(lines)

@@ -1,0 +1,281 @@
+"""Run configuration: every number the physics uses, named, with its unit.
+
+One frozen dataclass, :class:`Config`, holds the parameters of a run. Derived
+quantities (Lamé constants, wave speed, critical time step) are properties.
+Validation lives here and raises :class:`ConfigError`, whose message names the
+parameter, its value and the valid range in one line.
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from dataclasses import dataclass, fields
+
+
+class ConfigError(ValueError):
+    """A parameter is missing, malformed or outside its valid range."""
+
+
+class Plane(enum.Enum):
+    """Two-dimensional idealisation of the out-of-plane direction."""
+
+    STRAIN = "strain"  # eps_zz = 0, sigma_zz tracked
+    STRESS = "stress"  # sigma_zz = 0
+
+
+class Support(enum.Enum):
+    """Essential boundary condition on the background grid."""
+
+    CLAMPED_LEFT = "clamped-left"  # grid nodes on x <= 0 fixed in x and y
+    FREE = "free"  # no fixed nodes
+
+
+@dataclass(frozen=True)
+class Config:
+    """All parameters of one run (SI units, per unit thickness).
+
+    The defaults are the elastic cantilever of Andersen, Andersen & Damkilde
+    (NSCM-22, 2009): METHOD.md section 5.
+    """
+
+    # Geometry: a rectangular body [0, length] x [0, height].
+    length: float = 8.0  # m, along x
+    height: float = 2.0  # m, along y
+    # Material.
+    density: float = 10.0  # kg/m^3
+    youngs_modulus: float = 10.0e6  # Pa
+    poisson_ratio: float = 0.0  # -
+    yield_stress: float = math.inf  # Pa, von Mises sigma_0; inf = linear elastic
+    plane: Plane = Plane.STRAIN
+    # Load and supports.
+    gravity: float = 10.0  # m/s^2, acting in -y once ramped up
+    ramp_time: float = 0.5  # s, linear ramp of gravity from 0; 0 = sudden
+    support: Support = Support.CLAMPED_LEFT
+    initial_velocity_x: float = 0.0  # m/s, uniform initial point velocity
+    initial_velocity_y: float = 0.0  # m/s
+    # Discretisation.
+    cell_size: float = 0.5  # m, h of the square background cells
+    points_per_cell: int = 2  # per direction, at the regular sub-cell centres
+    grid_margin: float = 2.0  # m of empty grid beyond the body on every side
+    # Time.
+    t_end: float = 1.0  # s
+    dt: float = 0.0  # s; 0 = dt_fraction * critical_dt
+    dt_fraction: float = 0.25  # - of the critical step, used when dt = 0
+    output_interval: float = 0.01  # s between history rows
+    frame_interval: float = 0.1  # s between PNG frames (a multiple of output_interval)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and math.isnan(value):
+                raise ConfigError(f"parameter '{f.name}' = nan is not a number")
+        _positive_finite(self, "length", "height", "density", "youngs_modulus",
+                         "cell_size", "t_end", "output_interval", "frame_interval")
+        _finite(self, "gravity", "initial_velocity_x", "initial_velocity_y")
+        _nonnegative_finite(self, "ramp_time", "grid_margin", "dt")
+        if not -1.0 < self.poisson_ratio < 0.5:
+            raise ConfigError(f"parameter 'poisson_ratio' = {self.poisson_ratio!r} is out of "
+                              "range: must be in (-1, 0.5)")
+        if not self.yield_stress > 0.0:
+            raise ConfigError(f"parameter 'yield_stress' = {self.yield_stress!r} is out of "
+                              "range: must be > 0 (inf for linear elastic)")
+        if not (1 <= self.points_per_cell <= 8):
+            raise ConfigError(f"parameter 'points_per_cell' = {self.points_per_cell!r} is out of "
+                              "range: must be an integer in [1, 8]")
+        if not 0.0 < self.dt_fraction <= 1.0:
+            raise ConfigError(f"parameter 'dt_fraction' = {self.dt_fraction!r} is out of range: "
+                              "must be in (0, 1]")
+        if self.dt > self.critical_dt:
+            raise ConfigError(f"parameter 'dt' = {self.dt!r} is out of range: must be in "
+                              f"(0, {self.critical_dt:.4g}] (the critical step h/c), or 0 for "
+                              "automatic")
+        for name in ("length", "height"):
+            cells = getattr(self, name) / self.cell_size
+            if abs(cells - round(cells)) > 1e-9 * max(1.0, cells):
+                raise ConfigError(f"parameter '{name}' = {getattr(self, name)!r} does not fit the "
+                                  f"grid: must be a whole multiple of cell_size = {self.cell_size!r}")
+        if self.grid_margin < self.cell_size:
+            raise ConfigError(f"parameter 'grid_margin' = {self.grid_margin!r} is out of range: "
+                              f"must be >= cell_size = {self.cell_size!r} so points stay on the grid")
+        ratio = self.frame_interval / self.output_interval
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ConfigError(f"parameter 'frame_interval' = {self.frame_interval!r} is out of "
+                              f"range: must be a whole multiple of output_interval = "
+                              f"{self.output_interval!r}")
+
+    # ----- derived material constants -----
+    @property
+    def is_plastic(self) -> bool:
+        """True when a finite von Mises yield stress is set."""
+        return math.isfinite(self.yield_stress)
+
+    @property
+    def shear_modulus(self) -> float:
+        """mu = E / (2 (1 + nu)), Pa."""
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+    @property
+    def lame_lambda(self) -> float:
+        """lambda = E nu / ((1 + nu)(1 - 2 nu)), Pa (3-D value, used in plane strain)."""
+        nu = self.poisson_ratio
+        return self.youngs_modulus * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
+
+    @property
+    def p_wave_modulus(self) -> float:
+        """In-plane constrained modulus: lambda + 2 mu (strain) or E / (1 - nu^2) (stress), Pa."""
+        if self.plane is Plane.STRAIN:
+            return self.lame_lambda + 2.0 * self.shear_modulus
+        return self.youngs_modulus / (1.0 - self.poisson_ratio ** 2)
+
+    @property
+    def wave_speed(self) -> float:
+        """Dilatational wave speed c = sqrt(M / rho), m/s."""
+        return math.sqrt(self.p_wave_modulus / self.density)
+
+    @property
+    def critical_dt(self) -> float:
+        """CFL limit h / c of the explicit update, s."""
+        return self.cell_size / self.wave_speed
+
+    @property
+    def time_step(self) -> float:
+        """The step used: dt if given, else dt_fraction * critical_dt shrunk so that a
+        whole number of steps fills each output interval, s."""
+        if self.dt > 0.0:
+            return self.dt
+        target = self.dt_fraction * self.critical_dt
+        return self.output_interval / math.ceil(self.output_interval / target - 1e-9)
+
+    @property
+    def steps_per_output(self) -> int:
+        """Steps between history rows (at least 1)."""
+        return max(1, round(self.output_interval / self.time_step))
+
+    @property
+    def outputs_per_frame(self) -> int:
+        """History rows between PNG frames."""
+        return max(1, round(self.frame_interval / self.output_interval))
+
+    @property
+    def total_steps(self) -> int:
+        """Steps to reach t_end (the last step may end slightly past t_end)."""
+        return max(1, math.ceil(self.t_end / self.time_step - 1e-9))
+
+    # ----- conversion at the edges -----
+    def replace(self, **changes: object) -> "Config":
+        """A copy with some parameters changed (validated like a new Config)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain JSON/TOML-ready values (enums as their names)."""
+        out: dict[str, object] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.value if isinstance(value, enum.Enum) else value
+        return out
+
+
+def _positive_finite(cfg: Config, *names: str) -> None:
+    for name in names:
+        value = getattr(cfg, name)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ConfigError(f"parameter '{name}' = {value!r} is out of range: must be finite and > 0")
+
+
+def _nonnegative_finite(cfg: Config, *names: str) -> None:
+    for name in names:
+        value = getattr(cfg, name)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ConfigError(f"parameter '{name}' = {value!r} is out of range: must be finite and >= 0")
+
+
+def _finite(cfg: Config, *names: str) -> None:
+    for name in names:
+        value = getattr(cfg, name)
+        if not math.isfinite(value):
+            raise ConfigError(f"parameter '{name}' = {value!r} is out of range: must be finite")
+
+
+PARAMETER_HELP: dict[str, str] = {
+    "length": "beam length along x [m]",
+    "height": "beam depth along y [m]",
+    "density": "mass density rho [kg/m^3]",
+    "youngs_modulus": "Young's modulus E [Pa]",
+    "poisson_ratio": "Poisson's ratio nu [-], in (-1, 0.5)",
+    "yield_stress": "von Mises yield stress sigma_0 [Pa]; inf = linear elastic",
+    "plane": "out-of-plane idealisation: strain | stress",
+    "gravity": "body force per unit mass after the ramp, acting in -y [m/s^2]",
+    "ramp_time": "duration of the linear gravity ramp [s]; 0 = sudden load",
+    "support": "boundary condition: clamped-left | free",
+    "initial_velocity_x": "uniform initial velocity, x [m/s]",
+    "initial_velocity_y": "uniform initial velocity, y [m/s]",
+    "cell_size": "background cell size h [m]",
+    "points_per_cell": "material points per cell per direction [-]",
+    "grid_margin": "empty grid beyond the body on every side [m]",
+    "t_end": "simulated time [s]",
+    "dt": "time step [s]; 0 = dt_fraction x critical step h/c",
+    "dt_fraction": "fraction of the critical step used when dt = 0 [-]",
+    "output_interval": "time between history rows [s]",
+    "frame_interval": "time between PNG frames [s], a multiple of output_interval",
+}
+
+
+def parse_value(name: str, text: str) -> object:
+    """Convert the text of ``--set name=value`` to the type of parameter ``name``."""
+    types = {f.name: f.type for f in fields(Config)}
+    if name not in types:
+        raise ConfigError(f"unknown parameter '{name}'{_suggest(name, types)}; "
+                          "see 'taichi-mpm list'")
+    kind = types[name]
+    if kind == "Plane" or kind == "Support":
+        enum_type = Plane if kind == "Plane" else Support
+        try:
+            return enum_type(text)
+        except ValueError:
+            valid = ", ".join(m.value for m in enum_type)
+            raise ConfigError(f"parameter '{name}' = {text!r} is not valid: must be one of {valid}") from None
+    if kind == "int":
+        try:
+            return int(text)
+        except ValueError:
+            raise ConfigError(f"parameter '{name}' = {text!r} is not an integer") from None
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"parameter '{name}' = {text!r} is not a number") from None
+
+
+def coerce(name: str, value: object) -> object:
+    """Convert a Python/TOML value to the type of parameter ``name`` (strings parsed)."""
+    if isinstance(value, str):
+        return parse_value(name, value)
+    types = {f.name: f.type for f in fields(Config)}
+    if name not in types:
+        raise ConfigError(f"unknown parameter '{name}'{_suggest(name, types)}; "
+                          "see 'taichi-mpm list'")
+    kind = types[name]
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"parameter '{name}' = {value!r} is not an integer")
+        return value
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"parameter '{name}' = {value!r} is not a number")
+        return float(value)
+    if isinstance(value, (Plane, Support)):
+        return value
+    raise ConfigError(f"parameter '{name}' = {value!r} is not valid")
+
+
+def _suggest(name: str, choices: object) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(choices), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def with_overrides(base: Config, overrides: dict[str, object]) -> Config:
+    """Apply ``{name: value}`` overrides (values may be strings) to ``base``, validated."""
+    changes = {name: coerce(name, value) for name, value in overrides.items()}
+    return base.replace(**changes)

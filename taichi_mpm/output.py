@@ -1,0 +1,74 @@
+"""Files of a run: summary.json, history.csv, points_final.npz (no kernels, no plots).
+
+Every file is written to a temporary name in the same folder and renamed into
+place, so an interrupted run never leaves a truncated file.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+
+from .driver import Record
+from .state import Snapshot
+
+HISTORY_COLUMNS = ("t", "tip_deflection", "kinetic", "strain", "gravity_work", "plastic_dissipation")
+
+
+def atomic_write(path: Path, write: Callable[[io.BufferedWriter], None]) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, then rename it to ``path``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path: Path, data: object) -> None:
+    """Atomically write ``data`` as indented JSON."""
+    text = json.dumps(data, indent=2, allow_nan=True) + "\n"
+    atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def history_rows(records: Iterable[Record]) -> list[list[float]]:
+    """History rows, one per record, in the order of :data:`HISTORY_COLUMNS`."""
+    return [[r.t, r.totals.tip_deflection, r.totals.kinetic, r.totals.strain,
+             r.totals.gravity_work, r.totals.plastic_dissipation] for r in records]
+
+
+def write_history(path: Path, records: Iterable[Record]) -> None:
+    """Atomically write history.csv."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(HISTORY_COLUMNS)
+    for row in history_rows(records):
+        writer.writerow([f"{v:.10g}" for v in row])
+    atomic_write(path, lambda f: f.write(buf.getvalue().encode()))
+
+
+def write_points(path: Path, snapshot: Snapshot) -> None:
+    """Atomically write points_final.npz (x0, x, v, stress, mass, volume, plastic history)."""
+    arrays = dict(x0=snapshot.x0, x=snapshot.x, v=snapshot.v, stress=snapshot.stress,
+                  mass=snapshot.mass, volume=snapshot.volume,
+                  plastic_strain=snapshot.plastic_strain,
+                  plastic_dissipation=snapshot.plastic_dissipation,
+                  gravity_work=snapshot.gravity_work, t=np.array(snapshot.t),
+                  step=np.array(snapshot.step))
+    atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+
+
+def read_history(path: Path) -> dict[str, np.ndarray]:
+    """history.csv as ``{column: array}``."""
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, k] for k, name in enumerate(HISTORY_COLUMNS)}

@@ -1,0 +1,231 @@
+"""Figures: numpy snapshots in, PNG files out. The only module that imports matplotlib.
+
+Points are drawn as the squares they represent (side h / points_per_cell),
+rasterised with numpy into an image shown by ``imshow``; a frame sequence reuses
+one figure and only swaps the image and the title, so writing a frame is one
+``savefig``.
+"""
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .diagnostics import stress_field  # noqa: E402
+from .output import atomic_write  # noqa: E402
+from .state import Snapshot  # noqa: E402
+
+FRAME_FIELDS = ("sxx", "sxy", "mises")
+FIELD_LABELS = {"sxx": r"$\sigma_{xx}$", "syy": r"$\sigma_{yy}$", "szz": r"$\sigma_{zz}$",
+                "sxy": r"$\sigma_{xy}$", "mises": r"$\sigma_e$ (von Mises)"}
+DIVERGING = "RdBu_r"  # signed fields: the sign of sigma_xy is the point of the comparison
+SEQUENTIAL = "viridis"
+MAX_IMAGE_PIXELS = 1200  # along the longer side
+DPI = 110
+
+
+@dataclass(frozen=True)
+class View:
+    """Common extent and raster resolution of a set of frames, m."""
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+    spacing: float  # side of one point's square, m
+
+    @classmethod
+    def of(cls, snapshots: Sequence[Snapshot], spacing: float) -> "View":
+        """Bounding box of all point positions in ``snapshots``, padded by one spacing."""
+        xs = np.concatenate([s.x for s in snapshots])
+        pad = 1.5 * spacing
+        return cls(float(xs[:, 0].min() - pad), float(xs[:, 0].max() + pad),
+                   float(xs[:, 1].min() - pad), float(xs[:, 1].max() + pad), spacing)
+
+    @property
+    def pixel(self) -> float:
+        """Raster pixel size, m: a few pixels per point, at most MAX_IMAGE_PIXELS wide."""
+        longest = max(self.xmax - self.xmin, self.ymax - self.ymin)
+        return max(self.spacing / 8.0, longest / MAX_IMAGE_PIXELS)
+
+
+def rasterise(x: np.ndarray, values: np.ndarray, view: View) -> np.ndarray:
+    """Image (ny, nx) with each point's square painted in its value; NaN where empty."""
+    pix = view.pixel
+    nx = int(np.ceil((view.xmax - view.xmin) / pix))
+    ny = int(np.ceil((view.ymax - view.ymin) / pix))
+    image = np.full((ny, nx), np.nan)
+    k = max(1, int(np.ceil(view.spacing / pix - 1e-9)))  # overlap rather than gap
+    offsets = np.arange(k)
+    i0 = np.floor((x[:, 0] - 0.5 * view.spacing - view.xmin) / pix).astype(int)
+    j0 = np.floor((x[:, 1] - 0.5 * view.spacing - view.ymin) / pix).astype(int)
+    ii = np.clip(i0[:, None, None] + offsets[None, None, :], 0, nx - 1)
+    jj = np.clip(j0[:, None, None] + offsets[None, :, None], 0, ny - 1)
+    image[jj, ii] = values[:, None, None]
+    return image
+
+
+def colour_limits(field: str, snapshots: Sequence[Snapshot]) -> tuple[float, float]:
+    """Fixed range over all snapshots: symmetric about 0 for signed fields, from 0 for Mises."""
+    values = np.concatenate([stress_field(s, field) for s in snapshots])
+    top = float(np.abs(values).max()) or 1.0
+    return (0.0, top) if field == "mises" else (-top, top)
+
+
+def _style_axes(ax: plt.Axes, view: View) -> None:
+    ax.set_xlim(view.xmin, view.xmax)
+    ax.set_ylim(view.ymin, view.ymax)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def _range_text(values: np.ndarray) -> str:
+    return f"min {values.min():.4g} Pa, max {values.max():.4g} Pa"
+
+
+class FrameWriter:
+    """A PNG sequence of one stress field for one run, with a fixed colour range."""
+
+    def __init__(self, field: str, title: str, view: View, clim: tuple[float, float]) -> None:
+        self.field, self.title, self.view = field, title, view
+        width = 7.5
+        aspect = (view.ymax - view.ymin) / (view.xmax - view.xmin)
+        self.fig, self.ax = plt.subplots(figsize=(width, max(2.4, width * aspect + 1.2)),
+                                         layout="constrained", dpi=DPI)
+        cmap = plt.get_cmap(SEQUENTIAL if field == "mises" else DIVERGING).copy()
+        cmap.set_bad("white")
+        blank = np.full((2, 2), np.nan)
+        self.image = self.ax.imshow(blank, origin="lower", cmap=cmap, vmin=clim[0], vmax=clim[1],
+                                    extent=(view.xmin, view.xmax, view.ymin, view.ymax),
+                                    interpolation="nearest")
+        _style_axes(self.ax, view)
+        self.fig.colorbar(self.image, ax=self.ax, label=f"{FIELD_LABELS[field]} (Pa)",
+                          shrink=0.9)
+
+    def write(self, snapshot: Snapshot, path: Path) -> None:
+        """Render ``snapshot`` into ``path`` (atomically)."""
+        values = stress_field(snapshot, self.field)
+        image = rasterise(snapshot.x, values, self.view)
+        self.image.set_data(image)
+        self.image.set_extent((self.view.xmin, self.view.xmin + image.shape[1] * self.view.pixel,
+                               self.view.ymin, self.view.ymin + image.shape[0] * self.view.pixel))
+        _style_axes(self.ax, self.view)
+        self.ax.set_title(f"{FIELD_LABELS[self.field]} - {self.title}, t = {snapshot.t:.3f} s\n"
+                          f"{_range_text(values)}", fontsize=10)
+        buf = io.BytesIO()
+        self.fig.savefig(buf, format="png")
+        atomic_write(path, lambda f: f.write(buf.getvalue()))
+
+    def close(self) -> None:
+        """Release the figure."""
+        plt.close(self.fig)
+
+
+def write_frames(snapshots: Sequence[Snapshot], folder: Path, title: str, spacing: float,
+                 fields: Sequence[str] = FRAME_FIELDS) -> list[Path]:
+    """``folder/<field>_<k>.png`` for every snapshot and field; colour range fixed per field."""
+    folder.mkdir(parents=True, exist_ok=True)
+    view = View.of(snapshots, spacing)
+    written = []
+    for field in fields:
+        writer = FrameWriter(field, title, view, colour_limits(field, snapshots))
+        try:
+            for k, snap in enumerate(snapshots):
+                path = folder / f"{field}_{k:04d}.png"
+                writer.write(snap, path)
+                written.append(path)
+        finally:
+            writer.close()
+    return written
+
+
+def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, spacing: float,
+                      fields: Sequence[str] = FRAME_FIELDS) -> None:
+    """The paper's layout: one row per field, one column per scheme, shared range per row."""
+    labels = list(finals)
+    snaps = [finals[k] for k in labels]
+    view = View.of(snaps, spacing)
+    aspect = (view.ymax - view.ymin) / (view.xmax - view.xmin)
+    ncol = len(labels)
+    fig, axes = plt.subplots(len(fields), ncol, squeeze=False, layout="constrained", dpi=DPI,
+                             figsize=(4.6 * ncol + 1.0, len(fields) * (4.6 * aspect + 0.9)))
+    for row, field in enumerate(fields):
+        lo, hi = colour_limits(field, snaps)
+        cmap = plt.get_cmap(SEQUENTIAL if field == "mises" else DIVERGING).copy()
+        cmap.set_bad("white")
+        for col, (label, snap) in enumerate(zip(labels, snaps)):
+            ax = axes[row, col]
+            values = stress_field(snap, field)
+            image = rasterise(snap.x, values, view)
+            im = ax.imshow(image, origin="lower", cmap=cmap, vmin=lo, vmax=hi,
+                           interpolation="nearest",
+                           extent=(view.xmin, view.xmin + image.shape[1] * view.pixel,
+                                   view.ymin, view.ymin + image.shape[0] * view.pixel))
+            _style_axes(ax, view)
+            ax.set_title(f"{FIELD_LABELS[field]}, {label}\n{_range_text(values)}", fontsize=9)
+        fig.colorbar(im, ax=list(axes[row, :]), label=f"{FIELD_LABELS[field]} (Pa)", shrink=0.9)
+    t = snaps[0].t
+    fig.suptitle(f"{scenario}: standard vs selective integration, t = {t:.3f} s")
+    _save(fig, path)
+
+
+ENERGY_TERMS = (("kinetic", "kinetic"), ("strain", "strain"), ("gravity_work", "work of gravity"),
+                ("plastic_dissipation", "plastic dissipation"))
+SCHEME_STYLES = ("-", "--", ":", "-.")
+
+
+def energy_figure(histories: dict[str, dict[str, np.ndarray]], path: Path, scenario: str) -> None:
+    """Energy histories (top) and the balance error (bottom), schemes overlaid."""
+    fig, (ax, ax_err) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.5), layout="constrained",
+                                     dpi=DPI, height_ratios=(2, 1))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for s, (label, h) in enumerate(histories.items()):
+        ls = SCHEME_STYLES[s % len(SCHEME_STYLES)]
+        for c, (key, name) in enumerate(ENERGY_TERMS):
+            ax.plot(h["t"], h[key], ls, color=colours[c], label=f"{name} ({label})")
+        error = h["kinetic"] + h["strain"] + h["plastic_dissipation"] - h["gravity_work"]
+        ax_err.plot(h["t"], error, ls, color="k", label=label)
+    ax.set_ylabel("energy per unit thickness (J/m)")
+    ax.set_title(f"{scenario}: energy history, t = 0 to {max(h['t'][-1] for h in histories.values()):.3f} s")
+    ax.legend(fontsize=7, ncol=len(histories))
+    ax.grid(alpha=0.3)
+    ax_err.set_xlabel("time t (s)")
+    ax_err.set_ylabel("balance error (J/m)\nK + U + D - W")
+    ax_err.legend(fontsize=8)
+    ax_err.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def tip_figure(histories: dict[str, dict[str, np.ndarray]], path: Path, scenario: str,
+               reference: tuple[np.ndarray, np.ndarray] | None = None,
+               static: float | None = None) -> None:
+    """Tip deflection histories, schemes overlaid, with the beam-model references."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained", dpi=DPI)
+    for s, (label, h) in enumerate(histories.items()):
+        ax.plot(h["t"], h["tip_deflection"], SCHEME_STYLES[s % len(SCHEME_STYLES)], label=label)
+    if reference is not None:
+        ax.plot(*reference, color="0.5", lw=3, alpha=0.5, label="Timoshenko beam, dynamic")
+    if static is not None:
+        ax.axhline(static, color="0.3", lw=0.8, ls="--", label="Timoshenko beam, static")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("tip deflection (m)")
+    ax.set_title(f"{scenario}: vertical deflection of the free end at mid-height, "
+                 f"t = 0 to {max(h['t'][-1] for h in histories.values()):.3f} s", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def _save(fig: plt.Figure, path: Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    atomic_write(path, lambda f: f.write(buf.getvalue()))

@@ -1,0 +1,128 @@
+"""Named problems: each is a :class:`~taichi_mpm.config.Config`; one builder turns
+any config into a ready :class:`~taichi_mpm.solver.Solver`.
+
+The body is the rectangle [0, length] x [0, height], seeded with
+``points_per_cell`` x ``points_per_cell`` points per cell at the regular
+sub-cell centres (the quarter points for 2 x 2, as in the paper). The grid
+extends ``grid_margin`` beyond the body on every side. The registry is the one
+list that the CLI, the demos and the tests use.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Config, ConfigError, Support
+from .schemes import Scheme
+from .solver import Solver
+from .state import GridSpec, State
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named configuration."""
+
+    name: str
+    description: str
+    config: Config
+
+
+PAPER_PLASTIC_YIELD_STRESS = 4.0e3  # Pa, sigma_0 of the paper's elastoplastic case
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
+    Scenario("cantilever-elastic",
+             "paper's beam: 8 m x 2 m, h = 0.5 m, 2x2 points/cell, E = 10 MPa, nu = 0, "
+             "gravity ramped to 10 m/s^2 over 0.5 s, t = 1 s", Config()),
+    Scenario("cantilever-plastic",
+             "paper's beam with von Mises perfect plasticity, sigma_0 = 4 kPa",
+             Config(yield_stress=PAPER_PLASTIC_YIELD_STRESS)),
+    Scenario("deep-cantilever",
+             "short deep cantilever 4 m x 2 m (L/H = 2, shear dominated), elastic",
+             Config(length=4.0, height=2.0)),
+    Scenario("free-block",
+             "unsupported 2 m x 1 m block, no gravity, uniform initial velocity (invariant checks)",
+             Config(length=2.0, height=1.0, support=Support.FREE, gravity=0.0,
+                    initial_velocity_x=1.0, initial_velocity_y=-0.5, t_end=0.1)),
+]}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The registered scenario ``name``; a clear error with a suggestion otherwise."""
+    if name not in SCENARIOS:
+        import difflib
+
+        close = difflib.get_close_matches(name, list(SCENARIOS), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ConfigError(f"unknown scenario '{name}'{hint}: must be one of {', '.join(SCENARIOS)}")
+    return SCENARIOS[name]
+
+
+def grid_spec(config: Config) -> GridSpec:
+    """Background grid covering the body plus ``grid_margin`` on every side."""
+    h = config.cell_size
+    margin_cells = math.ceil(config.grid_margin / h - 1e-9)
+    cells_x = round(config.length / h) + 2 * margin_cells
+    cells_y = round(config.height / h) + 2 * margin_cells
+    return GridSpec(origin=(-margin_cells * h, -margin_cells * h), cell_size=h,
+                    shape=(cells_x + 1, cells_y + 1))
+
+
+def seed_points(config: Config) -> dict[str, np.ndarray]:
+    """Initial point arrays: x0, x, v, mass, volume, tip_weight."""
+    h = config.cell_size
+    n = config.points_per_cell
+    cx, cy = round(config.length / h), round(config.height / h)
+    sub = (np.arange(n) + 0.5) / n
+    xs = (np.arange(cx)[:, None] + sub[None, :]).ravel() * h
+    ys = (np.arange(cy)[:, None] + sub[None, :]).ravel() * h
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    x0 = np.stack([X.ravel(), Y.ravel()], axis=1)
+    volume = np.full(len(x0), (h / n) ** 2)
+    v = np.tile([config.initial_velocity_x, config.initial_velocity_y], (len(x0), 1))
+    return {"x0": x0, "x": x0.copy(), "v": v.astype(float), "mass": config.density * volume,
+            "volume": volume, "tip_weight": tip_weights(x0, config)}
+
+
+def tip_weights(x0: np.ndarray, config: Config) -> np.ndarray:
+    """Weights w_p with tip deflection = sum_p w_p (y_p - y0_p).
+
+    The points of the last cell column (the last two for one point per cell)
+    lying within h/2 of mid-height are fitted by a straight line u_y(x0) in
+    least squares, and the line is evaluated at the free end x = length. The
+    bending moment vanishes at the free end, so the straight-line extrapolation
+    over a cell is accurate to second order.
+    """
+    h = config.cell_size
+    reach = h * max(1.0, 2.0 / config.points_per_cell)
+    tol = 1e-9 * h
+    sel = (x0[:, 0] >= config.length - reach - tol) & \
+          (np.abs(x0[:, 1] - 0.5 * config.height) <= 0.5 * h + tol)
+    xs = x0[sel, 0]
+    w = np.zeros(len(x0))
+    dx = xs - xs.mean()
+    sxx = float(np.sum(dx ** 2))
+    w[sel] = 1.0 / len(xs) + ((config.length - xs.mean()) * dx / sxx if sxx > 0 else 0.0)
+    return w
+
+
+def free_dofs(config: Config, grid: GridSpec) -> np.ndarray:
+    """(nx, ny, 2) array, 1 where a nodal dof is free and 0 where it is fixed."""
+    free = np.ones(grid.shape + (2,))
+    if config.support is Support.CLAMPED_LEFT:
+        xs = grid.origin[0] + grid.cell_size * np.arange(grid.shape[0])
+        free[xs <= 1e-9 * grid.cell_size, :, :] = 0.0
+    return free
+
+
+def build_solver(config: Config, scheme: Scheme, fused: bool | None = None) -> Solver:
+    """Allocate fields for ``config``, seed the points and return a solver at t = 0.
+
+    Requires ``ti.init`` to have been called.
+    """
+    grid = grid_spec(config)
+    points = seed_points(config)
+    state = State(len(points["x0"]), grid)
+    state.load(points, free_dofs(config, grid))
+    return Solver(config, scheme, state, fused=fused)

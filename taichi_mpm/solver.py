@@ -1,0 +1,357 @@
+"""The explicit MUSL step of Andersen, Andersen & Damkilde (NSCM-22, 2009), Eqs. 2-4.
+
+One step, in the order of METHOD.md section 2 (node i, point p):
+
+1. point to grid: m_i = sum_p M_p Phi_ip;
+   f_i = -sum_p V_p sigma_p . G_ip + sum_p M_p b(t) Phi_ip
+2. grid: a_i = f_i / m_i, zero on fixed dofs
+3. grid to point: v_p += dt sum_i a_i Phi_ip
+4. remap: m_i v_i = sum_p M_p v_p Phi_ip, zero on fixed dofs
+5. strain increment: deps_p = dt/2 sum_i (G_ip (x) v_i + v_i (x) G_ip); the
+   scheme may take the shear part from G_ic (see :mod:`taichi_mpm.schemes`)
+6. stress update by the material (:mod:`taichi_mpm.materials`)
+7. x_p += dt sum_i v_i Phi_ip and V_p *= 1 + tr deps_p, with the *remapped*
+   v_i of step 4 (Sulsky et al. 1995 move points with the unremapped grid
+   velocity instead; we follow METHOD.md literally, which also makes the P2G
+   momentum of step 1 unnecessary: nothing reads it).
+
+Glossary: x_p, v_p, M_p, V_p, sigma_p: point position, velocity, mass, volume,
+stress (xx, yy, zz, xy); m_i, v_i, f_i: nodal mass, velocity, force;
+Phi_ip = Phi_i(x_p), G_ip = grad Phi_i(x_p), G_ic = grad Phi_i at the centre of
+the cell holding p; b(t): body force per unit mass; dt: time step.
+
+Energy bookkeeping per point: wg_p += M_p b(t) . dx_p (work of gravity) and
+diss_p += V_p sigma_new : (deps - C^-1 dsigma) (plastic dissipation), so that
+kinetic + strain + dissipation - gravity work is the balance error.
+
+Every phase is a ``@ti.func`` of one point or one node. Small problems on the
+CPU run many steps inside one kernel launch with serial loops (the launch cost
+of a parallel loop, ~0.1 ms, would dominate); large ones launch one parallel
+kernel per phase. Both call the same phase functions.
+"""
+
+import logging
+from dataclasses import dataclass
+
+import taichi as ti
+
+from .config import Config, Plane
+from .materials import (compliance, contract, elastic_increment, mises, plane_stress_return,
+                        radial_return)
+from .schemes import Scheme
+from .shape import CELL_CENTRE, locate, weight_and_gradient
+from .state import Snapshot, State
+
+log = logging.getLogger(__name__)
+
+FUSED_MAX_POINTS = 8192  # CPU runs up to this many points as serial multi-step kernels
+MAX_STEPS_PER_LAUNCH = 1 << 20
+
+BAD_NONFINITE = 1
+BAD_LEFT_GRID = 2
+
+
+@dataclass(frozen=True)
+class Totals:
+    """Global measures of the current state."""
+
+    kinetic: float  # J
+    strain: float  # J, elastic strain energy 1/2 sigma : C^-1 sigma V
+    gravity_work: float  # J, work done by the body force so far
+    plastic_dissipation: float  # J
+    tip_deflection: float  # m, see scenarios.tip_weights
+
+    @property
+    def balance_error(self) -> float:
+        """kinetic + strain + dissipation - gravity work, J."""
+        return self.kinetic + self.strain + self.plastic_dissipation - self.gravity_work
+
+
+@ti.data_oriented
+class Solver:
+    """Owns a :class:`State` and the kernels of one step for one scheme."""
+
+    def __init__(self, config: Config, scheme: Scheme, state: State,
+                 fused: bool | None = None) -> None:
+        self.config = config
+        self.scheme = scheme
+        self.state = state
+        self.dt = config.time_step
+        self.step_count = 0
+        if fused is None:
+            on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+            fused = on_cpu and state.n_points <= FUSED_MAX_POINTS
+        self.fused = fused
+        self._totals = ti.field(float, 5)
+        # compile-time constants of the kernels
+        g = state.grid
+        self._origin = g.origin
+        self._inv_h = 1.0 / g.cell_size
+        self._nodes = g.shape
+        self._lam = config.lame_lambda
+        self._mu = config.shear_modulus
+        self._plane_strain = config.plane is Plane.STRAIN
+        self._plastic = config.is_plastic
+        self._sigma_0 = config.yield_stress if config.is_plastic else 0.0
+
+    @property
+    def time(self) -> float:
+        """Simulated time reached, s."""
+        return self.step_count * self.dt
+
+    # ----- Python scope -----
+    def advance(self, n_steps: int) -> None:
+        """Run ``n_steps`` explicit steps."""
+        while n_steps > 0:
+            n = min(n_steps, MAX_STEPS_PER_LAUNCH)
+            if self.fused:
+                self._advance_fused(n, self.step_count, self.scheme)
+            else:
+                for k in range(n):
+                    self._step_parallel(self.step_count + k)
+            self.step_count += n
+            n_steps -= n
+
+    def _step_parallel(self, step: int, n_points: int | None = None, n_rows: int | None = None) -> None:
+        n_p = self.state.n_points if n_points is None else n_points
+        n_x = self._nodes[0] if n_rows is None else n_rows
+        self._clear_grid(n_x)
+        self._p2g(n_p, step, self.scheme)
+        self._grid_acceleration(n_x)
+        self._g2p_remap(n_p)
+        self._grid_velocity(n_x)
+        self._update_points(n_p, step, self.scheme)
+
+    def compile(self) -> None:
+        """Compile every kernel of this solver by launching each on no work."""
+        if self.fused:
+            self._advance_fused(0, self.step_count, self.scheme)
+        else:
+            self._step_parallel(self.step_count, 0, 0)
+        self._measure()
+        ti.sync()
+
+    def sync(self) -> None:
+        """Wait for launched kernels (for honest wall-clock timing)."""
+        ti.sync()
+
+    def measure(self) -> Totals:
+        """Energies and tip deflection of the current state."""
+        self._measure()
+        k, u, w, d, tip = (float(v) for v in self._totals.to_numpy())
+        return Totals(kinetic=k, strain=u, gravity_work=w, plastic_dissipation=d, tip_deflection=tip)
+
+    def failure(self) -> tuple[int, str] | None:
+        """``(step, reason)`` of the first step that went bad, or None."""
+        reason = int(self.state.bad_reason[None])
+        if reason == 0:
+            return None
+        words = []
+        if reason & BAD_NONFINITE:
+            words.append("non-finite stress, velocity or position")
+        if reason & BAD_LEFT_GRID:
+            words.append("a material point left the grid")
+        return int(self.state.first_bad_step[None]) + 1, " and ".join(words)
+
+    def snapshot(self) -> Snapshot:
+        """Numpy copy of the point state at the current time."""
+        return self.state.snapshot(self.time, self.step_count)
+
+    # ----- phase functions: one point or one node -----
+    @ti.func
+    def _time(self, step):
+        return step * self.dt
+
+    @ti.func
+    def _body_force(self, step):
+        """b(t): gravity in -y, ramped linearly over ramp_time, then held."""
+        ramp = 1.0
+        if ti.static(self.config.ramp_time > 0.0):
+            ramp = ti.min(self._time(step) / self.config.ramp_time, 1.0)
+        return ti.Vector([0.0, -self.config.gravity * ramp])
+
+    @ti.func
+    def _cell(self, x):
+        """Base node and local coordinate of x, base clamped into the grid."""
+        base, fx = locate(x, ti.Vector(self._origin), self._inv_h)
+        hi = ti.Vector([self._nodes[0] - 2, self._nodes[1] - 2])
+        return ti.max(ti.min(base, hi), 0), fx
+
+    @ti.func
+    def _clear_node(self, I):
+        s = self.state
+        s.m_i[I] = 0.0
+        s.mv_i[I] = ti.Vector.zero(float, 2)
+        s.f_i[I] = ti.Vector.zero(float, 2)
+
+    @ti.func
+    def _p2g_point(self, p, step, scheme: ti.template()):
+        s = self.state
+        base, fx = self._cell(s.x_p[p])
+        sig = s.sigma_p[p]
+        V = s.V_p[p]
+        M = s.M_p[p]
+        b = self._body_force(step)
+        for a, c in ti.static(ti.ndrange(2, 2)):
+            N, G = weight_and_gradient(fx, a, c, self._inv_h)
+            Gs = G  # gradient paired with the shear stress
+            if ti.static(scheme.value.shear_force_at_centre):
+                _, Gs = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)
+            f_int = -V * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1], sig[3] * Gs[0] + sig[1] * G[1]])
+            I = base + ti.Vector([a, c])
+            s.m_i[I] += N * M
+            s.f_i[I] += f_int + N * M * b
+
+    @ti.func
+    def _node_acceleration(self, I):
+        s = self.state
+        a = ti.Vector.zero(float, 2)
+        if s.m_i[I] > 0.0:
+            a = s.f_i[I] / s.m_i[I] * s.free_i[I]
+        s.f_i[I] = a  # f_i now holds a_i
+        s.mv_i[I] = ti.Vector.zero(float, 2)
+
+    @ti.func
+    def _g2p_remap_point(self, p):
+        s = self.state
+        base, fx = self._cell(s.x_p[p])
+        dv = ti.Vector.zero(float, 2)
+        for a, c in ti.static(ti.ndrange(2, 2)):
+            N, _ = weight_and_gradient(fx, a, c, self._inv_h)
+            dv += N * s.f_i[base + ti.Vector([a, c])]
+        v = s.v_p[p] + self.dt * dv
+        s.v_p[p] = v
+        for a, c in ti.static(ti.ndrange(2, 2)):
+            N, _ = weight_and_gradient(fx, a, c, self._inv_h)
+            s.mv_i[base + ti.Vector([a, c])] += N * s.M_p[p] * v
+
+    @ti.func
+    def _node_velocity(self, I):
+        s = self.state
+        v = ti.Vector.zero(float, 2)
+        if s.m_i[I] > 0.0:
+            v = s.mv_i[I] / s.m_i[I] * s.free_i[I]
+        s.v_i[I] = v
+
+    @ti.func
+    def _return_map(self, trial):
+        """Plastic corrector of an elastic trial stress (identity for an elastic material)."""
+        new = trial
+        if ti.static(self._plastic):
+            if ti.static(self._plane_strain):
+                new = radial_return(trial, self._sigma_0)
+            else:
+                new = plane_stress_return(trial, self.config.youngs_modulus,
+                                          self.config.poisson_ratio, self._mu, self._sigma_0)
+        return new
+
+    @ti.func
+    def _update_point(self, p, step, scheme: ti.template()):
+        s = self.state
+        base, fx = self._cell(s.x_p[p])
+        de = ti.Vector.zero(float, 4)
+        dx = ti.Vector.zero(float, 2)
+        for a, c in ti.static(ti.ndrange(2, 2)):
+            N, G = weight_and_gradient(fx, a, c, self._inv_h)
+            Gs = G  # gradient of the shear strain increment
+            if ti.static(scheme.value.shear_strain_at_centre):
+                _, Gs = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)
+            v = s.v_i[base + ti.Vector([a, c])]
+            dx += N * v
+            de += ti.Vector([G[0] * v[0], G[1] * v[1], 0.0, 0.5 * (Gs[1] * v[0] + Gs[0] * v[1])])
+        de *= self.dt
+        dx *= self.dt
+        sig = s.sigma_p[p]
+        trial = sig + elastic_increment(de, self._lam, self._mu, self._plane_strain)
+        new = self._return_map(trial)
+        V = s.V_p[p]
+        if ti.static(self._plastic):
+            # dissipation V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
+            d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
+                                                  self.config.poisson_ratio))
+            s.diss_p[p] += d
+            s.epsp_p[p] += d / (V * self._sigma_0)
+            s.yield_p[p] = 1 if mises(trial) > self._sigma_0 else 0
+        s.sigma_p[p] = new
+        s.wg_p[p] += s.M_p[p] * self._body_force(step).dot(dx)
+        x = s.x_p[p] + dx
+        s.x_p[p] = x
+        s.V_p[p] = V * (1.0 + de[0] + de[1])
+        check = ti.abs(x).sum() + ti.abs(new).sum() + ti.abs(s.v_p[p]).sum()
+        reason = 0
+        if not check < 1e300:  # false for nan and inf
+            reason = BAD_NONFINITE
+        X = (x - ti.Vector(self._origin)) * self._inv_h
+        if (X[0] < 0.0 or X[1] < 0.0 or X[0] >= self._nodes[0] - 1.0
+                or X[1] >= self._nodes[1] - 1.0):
+            reason |= BAD_LEFT_GRID
+        if reason != 0:
+            ti.atomic_min(s.first_bad_step[None], step)
+            ti.atomic_or(s.bad_reason[None], reason)
+
+    # ----- kernels: fused small-problem path -----
+    @ti.kernel
+    def _advance_fused(self, n: ti.i32, step0: ti.i32, scheme: ti.template()):
+        nx, ny = ti.static(self._nodes)
+        ti.loop_config(serialize=True)
+        for k in range(n):
+            step = step0 + k
+            for i, j in ti.ndrange(nx, ny):
+                self._clear_node(ti.Vector([i, j]))
+            for p in range(self.state.n_points):
+                self._p2g_point(p, step, scheme)
+            for i, j in ti.ndrange(nx, ny):
+                self._node_acceleration(ti.Vector([i, j]))
+            for p in range(self.state.n_points):
+                self._g2p_remap_point(p)
+            for i, j in ti.ndrange(nx, ny):
+                self._node_velocity(ti.Vector([i, j]))
+            for p in range(self.state.n_points):
+                self._update_point(p, step, scheme)
+
+    # ----- kernels: parallel path, one launch per phase -----
+    # (loop sizes are arguments so that compile() can launch each kernel on no work)
+    @ti.kernel
+    def _clear_grid(self, n_x: ti.i32):
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            self._clear_node(ti.Vector([i, j]))
+
+    @ti.kernel
+    def _p2g(self, n_p: ti.i32, step: ti.i32, scheme: ti.template()):
+        for p in range(n_p):
+            self._p2g_point(p, step, scheme)
+
+    @ti.kernel
+    def _grid_acceleration(self, n_x: ti.i32):
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            self._node_acceleration(ti.Vector([i, j]))
+
+    @ti.kernel
+    def _g2p_remap(self, n_p: ti.i32):
+        for p in range(n_p):
+            self._g2p_remap_point(p)
+
+    @ti.kernel
+    def _grid_velocity(self, n_x: ti.i32):
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            self._node_velocity(ti.Vector([i, j]))
+
+    @ti.kernel
+    def _update_points(self, n_p: ti.i32, step: ti.i32, scheme: ti.template()):
+        for p in range(n_p):
+            self._update_point(p, step, scheme)
+
+    @ti.kernel
+    def _measure(self):
+        s = self.state
+        for k in range(5):
+            self._totals[k] = 0.0
+        for p in range(s.n_points):
+            sig = s.sigma_p[p]
+            self._totals[0] += 0.5 * s.M_p[p] * s.v_p[p].norm_sqr()
+            self._totals[1] += 0.5 * s.V_p[p] * contract(
+                sig, compliance(sig, self.config.youngs_modulus, self.config.poisson_ratio))
+            self._totals[2] += s.wg_p[p]
+            self._totals[3] += s.diss_p[p]
+            self._totals[4] += s.tipw_p[p] * (s.x_p[p][1] - s.x0_p[p][1])
+

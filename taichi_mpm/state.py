@@ -1,0 +1,97 @@
+"""Taichi fields of the material points and the background grid.
+
+``State`` allocates the fields (one per line, with meaning and unit) and is the
+boundary to plain Python: :meth:`State.snapshot` returns numpy arrays, and
+:meth:`State.load` fills the fields from them (initial state or checkpoint).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """A regular grid of ``shape`` nodes, node (0, 0) at ``origin``, spacing ``cell_size``."""
+
+    origin: tuple[float, float]  # m
+    cell_size: float  # m
+    shape: tuple[int, int]  # nodes along x, y
+
+
+@dataclass
+class Snapshot:
+    """Plain numpy copy of the point state (per unit thickness, SI units)."""
+
+    t: float  # s
+    step: int
+    x0: np.ndarray  # (N, 2) initial positions, m
+    x: np.ndarray  # (N, 2) positions, m
+    v: np.ndarray  # (N, 2) velocities, m/s
+    stress: np.ndarray  # (N, 4) Cauchy stress xx, yy, zz, xy, Pa
+    mass: np.ndarray  # (N,) kg
+    volume: np.ndarray  # (N,) m^3
+    plastic_strain: np.ndarray  # (N,) accumulated equivalent plastic strain, -
+    plastic_dissipation: np.ndarray  # (N,) plastic work dissipated, J
+    gravity_work: np.ndarray  # (N,) work done on the point by the body force, J
+    yielding: np.ndarray  # (N,) 1 if the point yielded in the last step
+
+
+@ti.data_oriented
+class State:
+    """Fields of one MPM model: ``n_points`` points on the grid ``grid``."""
+
+    def __init__(self, n_points: int, grid: GridSpec) -> None:
+        self.n_points = n_points
+        self.grid = grid
+        nx, ny = grid.shape
+        # material points p
+        self.x_p = ti.Vector.field(2, float, n_points)  # position, m
+        self.x0_p = ti.Vector.field(2, float, n_points)  # initial position, m
+        self.v_p = ti.Vector.field(2, float, n_points)  # velocity, m/s
+        self.M_p = ti.field(float, n_points)  # mass, kg (constant)
+        self.V_p = ti.field(float, n_points)  # volume, m^3
+        self.sigma_p = ti.Vector.field(4, float, n_points)  # stress xx, yy, zz, xy, Pa
+        self.epsp_p = ti.field(float, n_points)  # equivalent plastic strain, -
+        self.diss_p = ti.field(float, n_points)  # dissipated plastic work, J
+        self.wg_p = ti.field(float, n_points)  # work of the body force, J
+        self.yield_p = ti.field(ti.i32, n_points)  # 1 if yielded in the last step
+        self.tipw_p = ti.field(float, n_points)  # weight of the point in the tip deflection, -
+        # grid nodes i
+        self.m_i = ti.field(float, (nx, ny))  # lumped mass, kg
+        self.mv_i = ti.Vector.field(2, float, (nx, ny))  # momentum, kg m/s
+        self.f_i = ti.Vector.field(2, float, (nx, ny))  # force, N; then acceleration, m/s^2
+        self.v_i = ti.Vector.field(2, float, (nx, ny))  # remapped velocity, m/s
+        self.free_i = ti.Vector.field(2, float, (nx, ny))  # 1 = free dof, 0 = fixed
+        # run bookkeeping
+        self.first_bad_step = ti.field(ti.i32, ())  # first step with a non-finite or lost point
+        self.bad_reason = ti.field(ti.i32, ())  # bit 1: non-finite, bit 2: point left the grid
+
+    def load(self, points: dict[str, np.ndarray], free_dofs: np.ndarray) -> None:
+        """Fill the fields from numpy arrays (keys as in :class:`Snapshot`)."""
+        n = self.n_points
+        self.x0_p.from_numpy(points["x0"])
+        self.x_p.from_numpy(points["x"])
+        self.v_p.from_numpy(points["v"])
+        self.M_p.from_numpy(points["mass"])
+        self.V_p.from_numpy(points["volume"])
+        self.sigma_p.from_numpy(points.get("stress", np.zeros((n, 4))))
+        self.epsp_p.from_numpy(points.get("plastic_strain", np.zeros(n)))
+        self.diss_p.from_numpy(points.get("plastic_dissipation", np.zeros(n)))
+        self.wg_p.from_numpy(points.get("gravity_work", np.zeros(n)))
+        self.yield_p.from_numpy(points.get("yielding", np.zeros(n, dtype=np.int32)).astype(np.int32))
+        self.tipw_p.from_numpy(points["tip_weight"])
+        self.free_i.from_numpy(free_dofs)
+        self.first_bad_step[None] = np.iinfo(np.int32).max
+        self.bad_reason[None] = 0
+
+    def snapshot(self, t: float, step: int) -> Snapshot:
+        """Copy the point state to numpy."""
+        return Snapshot(t=t, step=step, x0=self.x0_p.to_numpy(), x=self.x_p.to_numpy(),
+                        v=self.v_p.to_numpy(), stress=self.sigma_p.to_numpy(),
+                        mass=self.M_p.to_numpy(), volume=self.V_p.to_numpy(),
+                        plastic_strain=self.epsp_p.to_numpy(),
+                        plastic_dissipation=self.diss_p.to_numpy(),
+                        gravity_work=self.wg_p.to_numpy(), yielding=self.yield_p.to_numpy())
