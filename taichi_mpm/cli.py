@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .app import OutputExistsError, prepare_folder
 from .config import PARAMETER_HELP, Config, ConfigError, with_overrides
 from .scenarios import SCENARIOS, get_scenario
 from .schemes import SCHEME_HELP, Scheme
@@ -139,8 +140,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                    else parse_schemes(args.schemes))
         if args.command == "run" and len(schemes) != 1:
             raise CliError(f"--scheme '{args.scheme}' must name exactly one scheme")
-        from .app import OutputExistsError, prepare_folder
-
         prepare_folder(args.out, args.overwrite)
     except (ConfigError, CliError, OutputExistsError) as exc:
         print(f"taichi-mpm: error: {exc}", file=sys.stderr)

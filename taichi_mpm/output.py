@@ -18,6 +18,9 @@ import numpy as np
 from .driver import Record
 from .state import Snapshot
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 HISTORY_COLUMNS = ("t", "tip_deflection", "kinetic", "strain", "gravity_work", "plastic_dissipation")
 
 
@@ -28,6 +31,7 @@ def atomic_write(path: Path, write: Callable[[io.BufferedWriter], None]) -> None
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

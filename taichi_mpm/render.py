@@ -173,7 +173,7 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
             ax.set_title(f"{FIELD_LABELS[field]}, {label}\n{_range_text(values)}", fontsize=9)
         fig.colorbar(im, ax=list(axes[row, :]), label=f"{FIELD_LABELS[field]} (Pa)", shrink=0.9)
     t = snaps[0].t
-    fig.suptitle(f"{scenario}: standard vs selective integration, t = {t:.3f} s")
+    fig.suptitle(f"{scenario}: {' vs '.join(labels)}, t = {t:.3f} s")
     _save(fig, path)
 
 

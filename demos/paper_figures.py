@@ -1,0 +1,56 @@
+"""Reproduce the paper's two figures: elastic (Fig. 1) and elastoplastic (Fig. 2) A/B.
+
+Runs ``compare`` for cantilever-elastic and cantilever-plastic under the chosen
+schemes into OUT/<scenario>/ (PNG frames, comparison.png, energy.png, tip.png,
+summaries) and writes OUT/summary.md with the headline numbers.
+
+    python demos/paper_figures.py --out out/paper
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from taichi_mpm.app import OutputExistsError, compare_schemes, prepare_folder, summary_table
+from taichi_mpm.cli import CliError, init_taichi, parse_schemes
+from taichi_mpm.output import atomic_write
+from taichi_mpm.scenarios import get_scenario
+
+FIGURES = {"elastic": "cantilever-elastic", "plastic": "cantilever-plastic"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder")
+    parser.add_argument("--schemes", default="standard,selective", help="schemes to compare")
+    parser.add_argument("--only", choices=sorted(FIGURES), help="one figure only")
+    parser.add_argument("--no-frames", action="store_true", help="skip the PNG frame sequences")
+    parser.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
+    args = parser.parse_args(argv)
+    try:
+        schemes = parse_schemes(args.schemes)
+        prepare_folder(args.out, args.overwrite)
+    except (CliError, OutputExistsError) as exc:
+        print(f"paper_figures: error: {exc}", file=sys.stderr)
+        return 2
+    init_taichi("cpu", "f64")
+    report = ["# Paper figures: standard vs selective integration", ""]
+    for key, scenario in FIGURES.items():
+        if args.only and key != args.only:
+            continue
+        folder = args.out / scenario
+        folder.mkdir()
+        results = compare_schemes(get_scenario(scenario).config, schemes, scenario, folder,
+                                  frames=not args.no_frames)
+        table = summary_table(results)
+        print(f"\n{scenario} (t = 1 s)\n{table}")
+        report += [f"## {scenario}", "", f"![comparison]({scenario}/comparison.png)", "", table, ""]
+    atomic_write(args.out / "summary.md", lambda f: f.write("\n".join(report).encode()))
+    print(f"\nwrote {args.out}/summary.md and the figures under {args.out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
