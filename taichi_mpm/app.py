@@ -121,6 +121,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         "energy": {"kinetic": totals.kinetic, "strain": totals.strain,
                    "gravity_work": totals.gravity_work,
                    "plastic_dissipation": totals.plastic_dissipation,
+                   "damping_dissipation": totals.damping_dissipation,
                    "balance_error": totals.balance_error,
                    "balance_error_relative": (totals.balance_error / totals.gravity_work
                                               if totals.gravity_work else 0.0)},

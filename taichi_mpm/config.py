@@ -52,6 +52,7 @@ class Config:
     gravity: float = 10.0  # m/s^2, acting in -y once ramped up
     ramp_time: float = 0.5  # s, linear ramp of gravity from 0; 0 = sudden
     support: Support = Support.CLAMPED_LEFT
+    damping: float = 0.0  # 1/s, mass-proportional (alpha in dv/dt = ... - alpha v); 0 = undamped
     initial_velocity_x: float = 0.0  # m/s, uniform initial point velocity
     initial_velocity_y: float = 0.0  # m/s
     # Discretisation.
@@ -73,7 +74,7 @@ class Config:
         _positive_finite(self, "length", "height", "density", "youngs_modulus",
                          "cell_size", "t_end", "output_interval", "frame_interval")
         _finite(self, "gravity", "initial_velocity_x", "initial_velocity_y")
-        _nonnegative_finite(self, "ramp_time", "grid_margin", "dt")
+        _nonnegative_finite(self, "ramp_time", "grid_margin", "dt", "damping")
         if not -1.0 < self.poisson_ratio < 0.5:
             raise ConfigError(f"parameter 'poisson_ratio' = {self.poisson_ratio!r} is out of "
                               "range: must be in (-1, 0.5)")
@@ -150,7 +151,7 @@ class Config:
     @property
     def steps_per_output(self) -> int:
         """Steps between history rows (at least 1)."""
-        return max(1, round(self.output_interval / self.time_step))
+        return steps_per_interval(self.output_interval, self.time_step)
 
     @property
     def outputs_per_frame(self) -> int:
@@ -160,7 +161,7 @@ class Config:
     @property
     def total_steps(self) -> int:
         """Steps to reach t_end (the last step may end slightly past t_end)."""
-        return max(1, math.ceil(self.t_end / self.time_step - 1e-9))
+        return steps_to_reach(self.t_end, self.time_step)
 
     # ----- conversion at the edges -----
     def replace(self, **changes: object) -> "Config":
@@ -174,6 +175,16 @@ class Config:
             value = getattr(self, f.name)
             out[f.name] = value.value if isinstance(value, enum.Enum) else value
         return out
+
+
+def steps_per_interval(interval: float, dt: float) -> int:
+    """Whole steps of size dt nearest to ``interval`` (at least 1)."""
+    return max(1, round(interval / dt))
+
+
+def steps_to_reach(duration: float, dt: float) -> int:
+    """Steps of size dt to reach ``duration`` (the last may end slightly past it)."""
+    return max(1, math.ceil(duration / dt - 1e-9))
 
 
 def _positive_finite(cfg: Config, *names: str) -> None:
@@ -208,6 +219,7 @@ PARAMETER_HELP: dict[str, str] = {
     "gravity": "body force per unit mass after the ramp, acting in -y [m/s^2]",
     "ramp_time": "duration of the linear gravity ramp [s]; 0 = sudden load",
     "support": "boundary condition: clamped-left | free",
+    "damping": "mass-proportional damping alpha [1/s] (quasi-static runs); 0 = undamped",
     "initial_velocity_x": "uniform initial velocity, x [m/s]",
     "initial_velocity_y": "uniform initial velocity, y [m/s]",
     "cell_size": "background cell size h [m]",

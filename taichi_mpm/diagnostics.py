@@ -41,3 +41,56 @@ def wrong_signed_shear(snapshot: Snapshot) -> dict[str, float]:
     return {"point_fraction": float(wrong.mean()),
             "volume_fraction": float(snapshot.volume[wrong].sum() / snapshot.volume.sum()),
             "max_positive": float(max(sxy.max(), 0.0))}
+
+
+def _mid_span(snapshot: Snapshot, length: float, cell_size: float) -> np.ndarray:
+    """Points whose initial position lies within one cell of mid-span."""
+    return np.abs(snapshot.x0[:, 0] - 0.5 * length) < cell_size
+
+
+def profile_errors(snapshot: Snapshot, beam, cell_size: float, factor: float = 1.0) -> dict[str, float]:
+    """Relative L2 errors of sigma_xy against the parabola and of sigma_xx against the linear
+    bending profile of beam theory, over the points within one cell of mid-span.
+
+    ``beam`` is a :class:`~taichi_mpm.reference.Cantilever`; ``factor`` scales the static
+    profiles (1 for a quasi-static run; the first mode's dynamic factor for a dynamic one).
+    """
+    sel = _mid_span(snapshot, beam.length, cell_size)
+    x, y = snapshot.x0[sel, 0], snapshot.x0[sel, 1]
+    w = snapshot.volume[sel]
+    out = {}
+    for name, column, ref in (("shear_profile_error", 3, beam.shear_stress(x, y)),
+                              ("bending_profile_error", 0, beam.bending_stress(x, y))):
+        ref = factor * ref
+        err = snapshot.stress[sel, column] - ref
+        out[name] = float(np.sqrt((w * err ** 2).sum() / (w * ref ** 2).sum()))
+    return out
+
+
+def within_cell_scatter(snapshot: Snapshot, cell_size: float) -> float:
+    """Mean over cells of the standard deviation of sigma_xy among the points of each
+    (initial) cell, relative to the mean |sigma_xy|; 0 for a field constant per cell."""
+    cells = np.floor(snapshot.x0 / cell_size).astype(np.int64)
+    key = cells[:, 0] * 1_000_003 + cells[:, 1]
+    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    sxy = snapshot.stress[:, 3]
+    mean = np.bincount(inverse, sxy) / counts
+    var = np.bincount(inverse, sxy ** 2) / counts - mean ** 2
+    scale = np.abs(sxy).mean()
+    return float(np.sqrt(np.maximum(var, 0.0)).mean() / scale) if scale > 0 else 0.0
+
+
+def plastic_zone(snapshot: Snapshot, yield_stress: float, cell_size: float,
+                 height: float) -> dict[str, float]:
+    """Points at yield (Mises within 1e-6 of sigma_0): count, volume fraction, extent along x;
+    and at the root (points of the first cell column) the mean pressure and the bending moment
+    sum sigma_xx (y - H/2) V / h."""
+    at_yield = mises(snapshot.stress) >= yield_stress * (1.0 - 1e-6)
+    root = snapshot.x0[:, 0] < cell_size
+    s = snapshot.stress[root]
+    return {"points_at_yield": int(at_yield.sum()),
+            "volume_fraction_at_yield": float(snapshot.volume[at_yield].sum() / snapshot.volume.sum()),
+            "yield_extent_x": float(snapshot.x0[at_yield, 0].max()) if at_yield.any() else 0.0,
+            "root_mean_pressure": float(-(s[:, 0] + s[:, 1] + s[:, 2]).mean() / 3.0),
+            "root_moment": float((s[:, 0] * (snapshot.x0[root, 1] - 0.5 * height)
+                                  * snapshot.volume[root]).sum() / cell_size)}

@@ -13,8 +13,14 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from .config import steps_per_interval, steps_to_reach
 from .solver import Solver, Totals
 from .state import Snapshot
+
+# An energy balance error above this fraction of the energy put in (work of gravity, or the
+# initial energy) is an instability: a stable run of the paper's beam stays near 1e-3.
+ENERGY_BLOWUP_FRACTION = 0.1
+ENERGY_FLOOR = 1e-12  # J: below this nothing meaningful was put in
 
 
 @dataclass
@@ -33,11 +39,12 @@ def simulate(solver: Solver, frames: bool = True) -> Iterator[Record]:
     """Run ``solver`` to ``config.t_end``, yielding a record at every output interval
     (including t = 0)."""
     cfg = solver.config
-    total = cfg.total_steps
-    every = cfg.steps_per_output
+    total = steps_to_reach(cfg.t_end, solver.dt)
+    every = steps_per_interval(cfg.output_interval, solver.dt)
     wall = 0.0
-    yield Record(solver.time, solver.step_count, solver.measure(),
-                 solver.snapshot() if frames else None)
+    first = solver.measure()
+    energy_in = first.kinetic + first.strain
+    yield Record(solver.time, solver.step_count, first, solver.snapshot() if frames else None)
     outputs = 0
     while solver.step_count < total:
         n = min(every, total - solver.step_count)
@@ -46,11 +53,22 @@ def simulate(solver: Solver, frames: bool = True) -> Iterator[Record]:
         solver.sync()
         wall += time.perf_counter() - start
         outputs += 1
-        failure = solver.failure()
+        totals = solver.measure()
+        failure = solver.failure() or energy_blowup(totals, energy_in, solver.step_count)
         if failure is not None:
-            yield Record(solver.time, solver.step_count, solver.measure(), None, failure, wall)
+            yield Record(solver.time, solver.step_count, totals, None, failure, wall)
             return
         last = solver.step_count >= total
         want_frame = frames and (last or outputs % cfg.outputs_per_frame == 0)
-        yield Record(solver.time, solver.step_count, solver.measure(),
+        yield Record(solver.time, solver.step_count, totals,
                      solver.snapshot() if want_frame else None, None, wall)
+
+
+def energy_blowup(totals: Totals, energy_in: float, step: int) -> tuple[int, str] | None:
+    """``(step, reason)`` when the energy balance error shows an instability, else None."""
+    reference = max(totals.gravity_work, energy_in)
+    error = totals.balance_error
+    if abs(error) > ENERGY_FLOOR and abs(error) > ENERGY_BLOWUP_FRACTION * max(reference, ENERGY_FLOOR):
+        return step, (f"energy blow-up: balance error {error:.3g} J exceeds "
+                      f"{ENERGY_BLOWUP_FRACTION:g} of the energy put in ({reference:.3g} J)")
+    return None

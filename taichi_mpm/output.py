@@ -21,7 +21,8 @@ from .state import Snapshot
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
-HISTORY_COLUMNS = ("t", "tip_deflection", "kinetic", "strain", "gravity_work", "plastic_dissipation")
+HISTORY_COLUMNS = ("t", "tip_deflection", "kinetic", "strain", "gravity_work", "plastic_dissipation",
+                   "damping_dissipation")
 
 
 def atomic_write(path: Path, write: Callable[[io.BufferedWriter], None]) -> None:
@@ -48,7 +49,8 @@ def write_json(path: Path, data: object) -> None:
 def history_rows(records: Iterable[Record]) -> list[list[float]]:
     """History rows, one per record, in the order of :data:`HISTORY_COLUMNS`."""
     return [[r.t, r.totals.tip_deflection, r.totals.kinetic, r.totals.strain,
-             r.totals.gravity_work, r.totals.plastic_dissipation] for r in records]
+             r.totals.gravity_work, r.totals.plastic_dissipation, r.totals.damping_dissipation]
+            for r in records]
 
 
 def write_history(path: Path, records: Iterable[Record]) -> None:
@@ -67,7 +69,8 @@ def write_points(path: Path, snapshot: Snapshot) -> None:
                   mass=snapshot.mass, volume=snapshot.volume,
                   plastic_strain=snapshot.plastic_strain,
                   plastic_dissipation=snapshot.plastic_dissipation,
-                  gravity_work=snapshot.gravity_work, t=np.array(snapshot.t),
+                  gravity_work=snapshot.gravity_work,
+                  damping_dissipation=snapshot.damping_dissipation, t=np.array(snapshot.t),
                   step=np.array(snapshot.step))
     atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 

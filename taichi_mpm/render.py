@@ -79,6 +79,11 @@ def colour_limits(field: str, snapshots: Sequence[Snapshot]) -> tuple[float, flo
     return (0.0, top) if field == "mises" else (-top, top)
 
 
+def _colour_map(field: str) -> matplotlib.colors.Colormap:
+    """Diverging map for signed fields, sequential for Mises; empty pixels white."""
+    return plt.get_cmap(SEQUENTIAL if field == "mises" else DIVERGING).with_extremes(bad="white")
+
+
 def _style_axes(ax: plt.Axes, view: View) -> None:
     ax.set_xlim(view.xmin, view.xmax)
     ax.set_ylim(view.ymin, view.ymax)
@@ -100,8 +105,7 @@ class FrameWriter:
         aspect = (view.ymax - view.ymin) / (view.xmax - view.xmin)
         self.fig, self.ax = plt.subplots(figsize=(width, max(2.4, width * aspect + 1.2)),
                                          layout="constrained", dpi=DPI)
-        cmap = plt.get_cmap(SEQUENTIAL if field == "mises" else DIVERGING).copy()
-        cmap.set_bad("white")
+        cmap = _colour_map(field)
         blank = np.full((2, 2), np.nan)
         self.image = self.ax.imshow(blank, origin="lower", cmap=cmap, vmin=clim[0], vmax=clim[1],
                                     extent=(view.xmin, view.xmax, view.ymin, view.ymax),
@@ -159,8 +163,7 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
                              figsize=(4.6 * ncol + 1.0, len(fields) * (4.6 * aspect + 0.9)))
     for row, field in enumerate(fields):
         lo, hi = colour_limits(field, snaps)
-        cmap = plt.get_cmap(SEQUENTIAL if field == "mises" else DIVERGING).copy()
-        cmap.set_bad("white")
+        cmap = _colour_map(field)
         for col, (label, snap) in enumerate(zip(labels, snaps)):
             ax = axes[row, col]
             values = stress_field(snap, field)
@@ -178,7 +181,8 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
 
 
 ENERGY_TERMS = (("kinetic", "kinetic"), ("strain", "strain"), ("gravity_work", "work of gravity"),
-                ("plastic_dissipation", "plastic dissipation"))
+                ("plastic_dissipation", "plastic dissipation"),
+                ("damping_dissipation", "damping dissipation"))
 SCHEME_STYLES = ("-", "--", ":", "-.")
 
 
@@ -191,7 +195,8 @@ def energy_figure(histories: dict[str, dict[str, np.ndarray]], path: Path, scena
         ls = SCHEME_STYLES[s % len(SCHEME_STYLES)]
         for c, (key, name) in enumerate(ENERGY_TERMS):
             ax.plot(h["t"], h[key], ls, color=colours[c], label=f"{name} ({label})")
-        error = h["kinetic"] + h["strain"] + h["plastic_dissipation"] - h["gravity_work"]
+        error = (h["kinetic"] + h["strain"] + h["plastic_dissipation"] + h["damping_dissipation"]
+                 - h["gravity_work"])
         ax_err.plot(h["t"], error, ls, color="k", label=label)
     ax.set_ylabel("energy per unit thickness (J/m)")
     ax.set_title(f"{scenario}: energy history, t = 0 to {max(h['t'][-1] for h in histories.values()):.3f} s")

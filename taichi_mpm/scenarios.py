@@ -30,6 +30,11 @@ class Scenario:
 
 
 PAPER_PLASTIC_YIELD_STRESS = 4.0e3  # Pa, sigma_0 of the paper's elastoplastic case
+# quasi-static loading: alpha = 2 zeta omega_1 with zeta ~ 1 for omega_1 = 30.5 rad/s; the
+# first-mode transient then decays as exp(-alpha t / 2), below 1e-9 within the hold phase
+QUASISTATIC_RAMP = 0.75  # s
+QUASISTATIC_DAMPING = 60.0  # 1/s
+QUASISTATIC_END = 1.5  # s
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("cantilever-elastic",
@@ -38,6 +43,10 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("cantilever-plastic",
              "paper's beam with von Mises perfect plasticity, sigma_0 = 4 kPa",
              Config(yield_stress=PAPER_PLASTIC_YIELD_STRESS)),
+    Scenario("cantilever-quasistatic",
+             "paper's elastic beam loaded quasi-statically: ramp over 0.75 s, mass-proportional "
+             "damping 60 1/s (about critical for the first mode), t = 1.5 s",
+             Config(ramp_time=QUASISTATIC_RAMP, damping=QUASISTATIC_DAMPING, t_end=QUASISTATIC_END)),
     Scenario("deep-cantilever",
              "short deep cantilever 4 m x 2 m (L/H = 2, shear dominated), elastic",
              Config(length=4.0, height=2.0)),
@@ -116,13 +125,15 @@ def free_dofs(config: Config, grid: GridSpec) -> np.ndarray:
     return free
 
 
-def build_solver(config: Config, scheme: Scheme, fused: bool | None = None) -> Solver:
+def build_solver(config: Config, scheme: Scheme, fused: bool | None = None,
+                 dt: float | None = None) -> Solver:
     """Allocate fields for ``config``, seed the points and return a solver at t = 0.
 
-    Requires ``ti.init`` to have been called.
+    ``fused`` forces the kernel path (None: automatic); ``dt`` overrides the validated time
+    step, for stability studies only. Requires ``ti.init`` to have been called.
     """
     grid = grid_spec(config)
     points = seed_points(config)
     state = State(len(points["x0"]), grid)
     state.load(points, free_dofs(config, grid))
-    return Solver(config, scheme, state, fused=fused)
+    return Solver(config, scheme, state, fused=fused, dt=dt)

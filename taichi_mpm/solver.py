@@ -59,12 +59,14 @@ class Totals:
     strain: float  # J, elastic strain energy 1/2 sigma : C^-1 sigma V
     gravity_work: float  # J, work done by the body force so far
     plastic_dissipation: float  # J
+    damping_dissipation: float  # J, kinetic energy removed by the (optional) damping
     tip_deflection: float  # m, see scenarios.tip_weights
 
     @property
     def balance_error(self) -> float:
-        """kinetic + strain + dissipation - gravity work, J."""
-        return self.kinetic + self.strain + self.plastic_dissipation - self.gravity_work
+        """kinetic + strain + dissipation (plastic and damping) - gravity work, J."""
+        return (self.kinetic + self.strain + self.plastic_dissipation + self.damping_dissipation
+                - self.gravity_work)
 
 
 @ti.data_oriented
@@ -72,17 +74,18 @@ class Solver:
     """Owns a :class:`State` and the kernels of one step for one scheme."""
 
     def __init__(self, config: Config, scheme: Scheme, state: State,
-                 fused: bool | None = None) -> None:
+                 fused: bool | None = None, dt: float | None = None) -> None:
         self.config = config
         self.scheme = scheme
         self.state = state
-        self.dt = config.time_step
+        # dt overrides config.time_step, unchecked: only for stability studies past h / c
+        self.dt = config.time_step if dt is None else dt
         self.step_count = 0
         if fused is None:
             on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
             fused = on_cpu and state.n_points <= FUSED_MAX_POINTS
         self.fused = fused
-        self._totals = ti.field(float, 5)
+        self._totals = ti.field(float, 6)
         # compile-time constants of the kernels
         g = state.grid
         self._origin = g.origin
@@ -138,8 +141,9 @@ class Solver:
     def measure(self) -> Totals:
         """Energies and tip deflection of the current state."""
         self._measure()
-        k, u, w, d, tip = (float(v) for v in self._totals.to_numpy())
-        return Totals(kinetic=k, strain=u, gravity_work=w, plastic_dissipation=d, tip_deflection=tip)
+        k, u, w, d, dd, tip = (float(v) for v in self._totals.to_numpy())
+        return Totals(kinetic=k, strain=u, gravity_work=w, plastic_dissipation=d,
+                      damping_dissipation=dd, tip_deflection=tip)
 
     def failure(self) -> tuple[int, str] | None:
         """``(step, reason)`` of the first step that went bad, or None."""
@@ -220,6 +224,11 @@ class Solver:
             N, _ = weight_and_gradient(fx, a, c, self._inv_h)
             dv += N * s.f_i[base + ti.Vector([a, c])]
         v = s.v_p[p] + self.dt * dv
+        if ti.static(self.config.damping > 0.0):
+            # implicit mass-proportional damping dv/dt = -alpha v, unconditionally stable
+            damped = v / (1.0 + self.config.damping * self.dt)
+            s.wd_p[p] += 0.5 * s.M_p[p] * (v.norm_sqr() - damped.norm_sqr())
+            v = damped
         s.v_p[p] = v
         for a, c in ti.static(ti.ndrange(2, 2)):
             N, _ = weight_and_gradient(fx, a, c, self._inv_h)
@@ -344,7 +353,7 @@ class Solver:
     @ti.kernel
     def _measure(self):
         s = self.state
-        for k in range(5):
+        for k in range(6):
             self._totals[k] = 0.0
         for p in range(s.n_points):
             sig = s.sigma_p[p]
@@ -353,5 +362,6 @@ class Solver:
                 sig, compliance(sig, self.config.youngs_modulus, self.config.poisson_ratio))
             self._totals[2] += s.wg_p[p]
             self._totals[3] += s.diss_p[p]
-            self._totals[4] += s.tipw_p[p] * (s.x_p[p][1] - s.x0_p[p][1])
+            self._totals[4] += s.wd_p[p]
+            self._totals[5] += s.tipw_p[p] * (s.x_p[p][1] - s.x0_p[p][1])
 

@@ -36,6 +36,7 @@ class Snapshot:
     plastic_strain: np.ndarray  # (N,) accumulated equivalent plastic strain, -
     plastic_dissipation: np.ndarray  # (N,) plastic work dissipated, J
     gravity_work: np.ndarray  # (N,) work done on the point by the body force, J
+    damping_dissipation: np.ndarray  # (N,) kinetic energy removed by damping, J
     yielding: np.ndarray  # (N,) 1 if the point yielded in the last step
 
 
@@ -57,6 +58,7 @@ class State:
         self.epsp_p = ti.field(float, n_points)  # equivalent plastic strain, -
         self.diss_p = ti.field(float, n_points)  # dissipated plastic work, J
         self.wg_p = ti.field(float, n_points)  # work of the body force, J
+        self.wd_p = ti.field(float, n_points)  # kinetic energy removed by damping, J
         self.yield_p = ti.field(ti.i32, n_points)  # 1 if yielded in the last step
         self.tipw_p = ti.field(float, n_points)  # weight of the point in the tip deflection, -
         # grid nodes i
@@ -81,6 +83,7 @@ class State:
         self.epsp_p.from_numpy(points.get("plastic_strain", np.zeros(n)))
         self.diss_p.from_numpy(points.get("plastic_dissipation", np.zeros(n)))
         self.wg_p.from_numpy(points.get("gravity_work", np.zeros(n)))
+        self.wd_p.from_numpy(points.get("damping_dissipation", np.zeros(n)))
         self.yield_p.from_numpy(points.get("yielding", np.zeros(n, dtype=np.int32)).astype(np.int32))
         self.tipw_p.from_numpy(points["tip_weight"])
         self.free_i.from_numpy(free_dofs)
@@ -94,4 +97,5 @@ class State:
                         mass=self.M_p.to_numpy(), volume=self.V_p.to_numpy(),
                         plastic_strain=self.epsp_p.to_numpy(),
                         plastic_dissipation=self.diss_p.to_numpy(),
-                        gravity_work=self.wg_p.to_numpy(), yielding=self.yield_p.to_numpy())
+                        gravity_work=self.wg_p.to_numpy(),
+                        damping_dissipation=self.wd_p.to_numpy(), yielding=self.yield_p.to_numpy())

@@ -38,7 +38,7 @@ def test_run_writes_the_contract(tmp_path):
     with open(out / "history.csv") as f:
         rows = list(csv.reader(f))
     assert rows[0] == ["t", "tip_deflection", "kinetic", "strain", "gravity_work",
-                       "plastic_dissipation"]
+                       "plastic_dissipation", "damping_dissipation"]
     assert len(rows) == 1 + 21  # t = 0, 0.01, ..., 0.2
     pts = np.load(out / "points_final.npz")
     assert pts["x0"].shape == (256, 2) and pts["stress"].shape == (256, 4)
