@@ -16,9 +16,9 @@ import taichi as ti
 
 from . import __version__
 from .config import Config, Support
-from .diagnostics import stress_extremes, wrong_signed_shear
+from .diagnostics import run_diagnostics, stress_extremes, wrong_signed_shear
 from .driver import Record, simulate
-from .output import read_history, write_history, write_json, write_points
+from .output import atomic_write, read_history, write_history, write_json, write_points
 from .reference import Cantilever
 from .scenarios import build_solver
 from .schemes import Scheme
@@ -126,6 +126,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
                    "balance_error_relative": (totals.balance_error / totals.gravity_work
                                               if totals.gravity_work else 0.0)},
         "wrong_signed_shear": wrong_signed_shear(final),
+        "diagnostics": run_diagnostics(config, final, totals.tip_deflection),
         "wall_time_s": wall,
         "startup_s": startup,
         "frames": n_frames,
@@ -176,6 +177,8 @@ def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder
         reference = (t, beam.tip_deflection_dynamic(t))
         static = beam.tip_deflection_timoshenko()
     tip_figure(histories, folder / "tip.png", scenario, reference, static)
+    table = diagnostics_table(results)
+    atomic_write(folder / "diagnostics.md", lambda f: f.write((table + "\n").encode()))
     write_json(folder / "comparison.json",
                json_safe({"scenario": scenario, "schemes": [s.label for s in schemes],
                           "summaries": {k: r.summary for k, r in results.items()}}))
@@ -196,4 +199,40 @@ def summary_table(results: dict[str, RunResult]) -> str:
             f"{ext['sxx'][0]:.4g} / {ext['sxx'][1]:.4g} | {ext['sxy'][0]:.4g} / {ext['sxy'][1]:.4g} | "
             f"{ext['mises'][1]:.4g} | {s['wrong_signed_shear']['volume_fraction']:.3f} | "
             f"{s['energy']['balance_error_relative']:.2e} | {s['wall_time_s']:.3f} |")
+    return "\n".join(lines)
+
+
+DIAGNOSTIC_COLUMNS = (
+    ("tip_error", "tip error vs FE", "{:+.2%}"),
+    ("shear_profile_error", "sxy profile error (mid-span, rel. L2)", "{:.3f}"),
+    ("bending_profile_error", "sxx profile error (mid-span, rel. L2)", "{:.3f}"),
+    ("within_cell_scatter", "within-cell sxy scatter", "{:.3f}"),
+)
+PLASTIC_COLUMNS = (
+    ("volume_fraction_yielded", "volume yielded", "{:.3f}"),
+    ("plastic_zone_extent_x", "plastic zone reaches x0 (m)", "{:.3g}"),
+    ("max_plastic_strain", "max eq. plastic strain", "{:.3g}"),
+    ("points_at_yield_now", "points at yield now", "{}"),
+    ("root_mean_pressure", "root mean pressure (Pa)", "{:.4g}"),
+    ("root_moment", "root moment (N m/m)", "{:.4g}"),
+)
+
+
+def diagnostics_table(results: dict[str, RunResult]) -> str:
+    """A Markdown table of the diagnostics of each scheme (those that apply)."""
+    first = next(iter(results.values())).summary["diagnostics"]
+    plastic = "plastic_zone" in first
+    columns = [c for c in DIAGNOSTIC_COLUMNS if c[0] in first]
+    if plastic:
+        columns += list(PLASTIC_COLUMNS)
+    head = ["scheme", "wrong-signed sxy (volume)", "energy balance error (rel.)"]
+    head += [c[1] for c in columns]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, r in results.items():
+        d = r.summary["diagnostics"]
+        values = d.get("plastic_zone", {}) | d
+        cells = [label, f"{d['wrong_signed_shear']['volume_fraction']:.3f}",
+                 f"{r.summary['energy']['balance_error_relative']:.2e}"]
+        cells += [fmt.format(values[key]) for key, _, fmt in columns]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

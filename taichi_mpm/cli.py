@@ -109,8 +109,65 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p_cmp)
     p_cmp.add_argument("--schemes", default="standard,selective",
                        help="comma-separated schemes: " + ", ".join(s.label for s in Scheme))
+    p_study = sub.add_parser("study", formatter_class=fmt,
+                             help="verification study: convergence, stability or timestep")
+    p_study.add_argument("name", choices=("convergence", "stability", "timestep"))
+    p_study.add_argument("--out", type=Path, required=True, help="output folder")
+    p_study.add_argument("--schemes", default=",".join(s.label for s in Scheme),
+                         help="comma-separated schemes")
+    p_study.add_argument("--cell-sizes", default=None,
+                         help="comma-separated cell sizes in m (convergence: 0.5,0.25,0.125; "
+                              "stability: 0.5,0.25; timestep: 0.5)")
+    p_study.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend")
+    p_study.add_argument("--precision", choices=("f64", "f32"), default="f64",
+                         help="floating-point precision of all fields")
+    p_study.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    p_study.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p_study.add_argument("-v", "--verbose", action="store_true", help="log every case")
     sub.add_parser("list", formatter_class=fmt, help="list scenarios, schemes and parameters")
     return parser
+
+
+def parse_cell_sizes(text: str | None) -> list[float] | None:
+    """Comma-separated positive cell sizes, or None for the study's default."""
+    if text is None:
+        return None
+    try:
+        sizes = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise CliError(f"--cell-sizes '{text}' is malformed: expected numbers, e.g. 0.5,0.25") from None
+    if not sizes or any(not (s > 0 and s < float("inf")) for s in sizes):
+        raise CliError(f"--cell-sizes '{text}' is out of range: each must be finite and > 0")
+    return sizes
+
+
+def run_study(args: argparse.Namespace) -> int:
+    """``taichi-mpm study NAME``."""
+    from .studies import STUDIES, markdown, write_study
+
+    try:
+        schemes = parse_schemes(args.schemes)
+        sizes = parse_cell_sizes(args.cell_sizes)
+        prepare_folder(args.out, args.overwrite)
+    except (CliError, OutputExistsError) as exc:
+        print(f"taichi-mpm: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    init_taichi(args.arch, args.precision)
+    kwargs: dict = {"schemes": schemes}
+    if sizes is not None:
+        if args.name == "timestep":
+            if len(sizes) != 1:
+                print("taichi-mpm: error: --cell-sizes for timestep takes one value", file=sys.stderr)
+                return EXIT_BAD_INPUT
+            kwargs["cell_size"] = sizes[0]
+        else:
+            kwargs["cell_sizes"] = sizes
+    result = STUDIES[args.name](**kwargs)
+    write_study(result, args.out)
+    if not args.quiet:
+        print(markdown(result))
+        print(f"wrote {args.out}")
+    return 0
 
 
 def list_text() -> str:
@@ -132,8 +189,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(list_text())
         return 0
     logging.basicConfig(level=logging.DEBUG if args.verbose else
-                        (logging.ERROR if args.quiet else logging.INFO),
+                        (logging.ERROR if args.quiet else logging.WARNING),
                         format="%(message)s")
+    if args.command == "study":
+        return run_study(args)
     try:
         config = resolve_config(args.scenario, args.sets)
         schemes = (parse_schemes(args.scheme) if args.command == "run"
@@ -145,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"taichi-mpm: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     init_taichi(args.arch, args.precision)
-    from .app import compare_schemes, run_case, summary_table
+    from .app import compare_schemes, diagnostics_table, run_case, summary_table
 
     if args.command == "run":
         result = run_case(config, schemes[0], args.scenario, args.out, frames=not args.no_frames)
@@ -155,6 +214,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   frames=not args.no_frames)
     if not args.quiet:
         print(summary_table(results))
+        print()
+        print(diagnostics_table(results))
         print(f"wrote {args.out}")
     failed = [r for r in results.values() if not r.ok]
     for r in failed:

@@ -82,15 +82,51 @@ def within_cell_scatter(snapshot: Snapshot, cell_size: float) -> float:
 
 def plastic_zone(snapshot: Snapshot, yield_stress: float, cell_size: float,
                  height: float) -> dict[str, float]:
-    """Points at yield (Mises within 1e-6 of sigma_0): count, volume fraction, extent along x;
-    and at the root (points of the first cell column) the mean pressure and the bending moment
-    sum sigma_xx (y - H/2) V / h."""
+    """The plastic zone: points that have yielded (accumulated plastic strain > 0), their
+    volume fraction and extent along x, and the points at yield now (Mises within 1e-6 of
+    sigma_0); at the root (points of the first cell column) the mean pressure and the bending
+    moment sum sigma_xx (y - H/2) V / h."""
     at_yield = mises(snapshot.stress) >= yield_stress * (1.0 - 1e-6)
+    yielded = snapshot.plastic_strain > 0.0
     root = snapshot.x0[:, 0] < cell_size
     s = snapshot.stress[root]
-    return {"points_at_yield": int(at_yield.sum()),
-            "volume_fraction_at_yield": float(snapshot.volume[at_yield].sum() / snapshot.volume.sum()),
-            "yield_extent_x": float(snapshot.x0[at_yield, 0].max()) if at_yield.any() else 0.0,
+    return {"points_yielded": int(yielded.sum()),
+            "volume_fraction_yielded": float(snapshot.volume[yielded].sum() / snapshot.volume.sum()),
+            "plastic_zone_extent_x": float(snapshot.x0[yielded, 0].max()) if yielded.any() else 0.0,
+            "max_plastic_strain": float(snapshot.plastic_strain.max()),
+            "points_at_yield_now": int(at_yield.sum()),
             "root_mean_pressure": float(-(s[:, 0] + s[:, 1] + s[:, 2]).mean() / 3.0),
             "root_moment": float((s[:, 0] * (snapshot.x0[root, 1] - 0.5 * height)
                                   * snapshot.volume[root]).sum() / cell_size)}
+
+
+def run_diagnostics(config, snapshot: Snapshot, tip_deflection: float) -> dict[str, object]:
+    """Every diagnostic that applies to a run of ``config`` ending in ``snapshot``.
+
+    For an elastic clamped cantilever: the tip deflection against the 2-D
+    finite-element reference (dynamic when undamped, static when damped) and
+    the mid-span stress profiles against beam theory scaled by the reference's
+    ratio of current to static deflection (exact quasi-statically; for a
+    dynamic run it assumes the first mode dominates). For a plastic run: the
+    plastic zone and the root. Always: wrong-signed shear and within-cell scatter.
+    """
+    from .config import Support
+    from .fem import PlaneModel
+    from .reference import Cantilever
+
+    out: dict[str, object] = {"wrong_signed_shear": wrong_signed_shear(snapshot),
+                              "within_cell_scatter": within_cell_scatter(snapshot, config.cell_size)}
+    if config.support is Support.CLAMPED_LEFT and config.gravity != 0.0:
+        if config.is_plastic:
+            out["plastic_zone"] = plastic_zone(snapshot, config.yield_stress, config.cell_size,
+                                               config.height)
+        else:
+            fe = PlaneModel(config)
+            static = fe.tip_deflection_static()
+            ref = static if config.damping > 0 else float(fe.tip_deflection_dynamic(snapshot.t)[0])
+            out["tip_reference_fe"] = ref
+            out["tip_reference_kind"] = "static" if config.damping > 0 else "dynamic"
+            out["tip_error"] = tip_deflection / ref - 1.0
+            out.update(profile_errors(snapshot, Cantilever.from_config(config), config.cell_size,
+                                      factor=ref / static))
+    return out

@@ -18,8 +18,11 @@ from .solver import Solver, Totals
 from .state import Snapshot
 
 # An energy balance error above this fraction of the energy put in (work of gravity, or the
-# initial energy) is an instability: a stable run of the paper's beam stays near 1e-3.
-ENERGY_BLOWUP_FRACTION = 0.1
+# initial energy) is an instability. A stable run of the paper's beam stays near 1e-3 of it
+# once loaded, but in the first output intervals the first-order bookkeeping error is of
+# order dt / t (9 % at t = 0.01 s with dt = 1.7 h/c); an instability grows exponentially
+# and crosses one half within a few periods of the unstable mode.
+ENERGY_BLOWUP_FRACTION = 0.5
 ENERGY_FLOOR = 1e-12  # J: below this nothing meaningful was put in
 
 

@@ -234,3 +234,59 @@ def _save(fig: plt.Figure, path: Path) -> None:
     fig.savefig(buf, format="png")
     plt.close(fig)
     atomic_write(path, lambda f: f.write(buf.getvalue()))
+
+
+def study_figure(result: dict, path: Path) -> None:
+    """The plot of a verification study (see :mod:`taichi_mpm.studies`)."""
+    rows = result["rows"]
+    schemes = list(dict.fromkeys(r["scheme"] for r in rows))
+    name = result["study"]
+    if name == "convergence":
+        fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), layout="constrained", dpi=DPI)
+        panels = (("tip_error_fe", "|tip deflection error| vs 2-D FE"),
+                  ("shear_profile_error", r"$\sigma_{xy}$ profile error at mid-span (rel. L2)"),
+                  ("bending_profile_error", r"$\sigma_{xx}$ profile error at mid-span (rel. L2)"))
+        for ax, (key, title) in zip(axes, panels):
+            for s, scheme in enumerate(schemes):
+                mine = [r for r in rows if r["scheme"] == scheme and r["stable"]]
+                h = np.array([r["cell_size"] for r in mine])
+                e = np.abs([r[key] for r in mine])
+                order = result["orders"][scheme][key]
+                ax.loglog(h, e, "o" + SCHEME_STYLES[s % 4], label=f"{scheme} (order {order:.2f})")
+            hs = np.array(sorted({r["cell_size"] for r in rows}))
+            for p, ls in ((1, ":"), (2, "--")):
+                ref = [r for r in rows if r["stable"]]
+                if ref:
+                    e0 = np.nanmax(np.abs([r[key] for r in ref]))
+                    ax.loglog(hs, e0 * (hs / hs.max()) ** p, ls, color="0.6", lw=0.8,
+                              label=f"slope {p}")
+            ax.set_xlabel("cell size h (m)")
+            ax.set_ylabel("relative error (-)")
+            ax.set_title(title, fontsize=10)
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7)
+        fig.suptitle("Convergence, quasi-static elastic cantilever (t = 1.5 s, damped)")
+    elif name == "stability":
+        fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained", dpi=DPI)
+        labels = [f"{r['scheme']}\nh = {r['cell_size']:g} m" for r in rows]
+        values = [max(r["energy_error_max"], 1e-8) for r in rows]
+        colours = ["tab:green" if r["bounded"] else "tab:red" for r in rows]
+        ax.bar(range(len(rows)), values, color=colours)
+        ax.set_yscale("log")
+        ax.axhline(0.01, color="k", ls="--", lw=0.8, label="stability criterion")
+        ax.set_xticks(range(len(rows)), labels, fontsize=7)
+        ax.set_ylabel("max |energy balance error| / work of gravity (-)")
+        ax.set_title(f"Stability, undamped elastic cantilever to t = {rows[0]['t_end']:g} s "
+                     "(green: bounded, red: not)", fontsize=10)
+        ax.legend(fontsize=8)
+    else:
+        fig, ax = plt.subplots(figsize=(6.5, 4.0), layout="constrained", dpi=DPI)
+        values = [r["largest_stable_fraction"] or 0.0 for r in rows]
+        ax.bar(range(len(rows)), values, color="tab:blue")
+        ax.axhline(1.0, color="k", ls="--", lw=0.8, label="h / c")
+        ax.set_xticks(range(len(rows)), [r["scheme"] for r in rows])
+        ax.set_ylabel("largest stable dt / (h / c) (-)")
+        ax.set_title(f"Largest stable time step, h = {result['cell_size']:g} m, "
+                     f"t = 0 to {result['t_end']:g} s", fontsize=10)
+        ax.legend(fontsize=8)
+    _save(fig, path)

@@ -1,0 +1,111 @@
+"""What the verification studies establish (issue: convergence, stability, time step).
+
+Theory for linear shape functions: displacements converge at second order in h,
+stresses (piecewise-constant gradients) at first order. Fast cases run by
+default; the full refinement and the time-step bisection are marked slow
+(``pytest -m slow``).
+"""
+import numpy as np
+import pytest
+
+from taichi_mpm import Config, Scheme
+from taichi_mpm.fem import PlaneModel
+from taichi_mpm.reference import Cantilever
+from taichi_mpm.scenarios import get_scenario
+from taichi_mpm.studies import convergence, fitted_order, is_stable, stability, timestep
+
+SCHEMES = list(Scheme)
+
+
+def test_fitted_order_recovers_a_power_law():
+    h = np.array([0.5, 0.25, 0.125])
+    assert fitted_order(h, 3.0 * h ** 2) == pytest.approx(2.0)
+    assert np.isnan(fitted_order([0.5], [0.1]))
+
+
+def test_finite_element_reference_is_converged_and_agrees_with_timoshenko():
+    coarse, fine = PlaneModel(Config()), PlaneModel(Config(), elements=(64, 16))
+    assert coarse.tip_deflection_static() == pytest.approx(fine.tip_deflection_static(), rel=2e-5)
+    assert coarse.frequencies()[0] == pytest.approx(fine.frequencies()[0], rel=2e-5)
+    assert coarse.tip_deflection_dynamic(1.0)[0] == pytest.approx(
+        fine.tip_deflection_dynamic(1.0)[0], rel=2e-5)
+    beam = Cantilever.from_config(Config())
+    # 2-D elasticity vs the Timoshenko beam (kappa = 5/6): measured 0.04 % static, 0.02 % in
+    # the first frequency; beam theory is not exact near the clamp, allow 0.5 %
+    assert coarse.tip_deflection_static() == pytest.approx(beam.tip_deflection_timoshenko(), rel=5e-3)
+    assert coarse.frequencies()[0] == pytest.approx(beam.frequencies()[0], rel=5e-3)
+    assert coarse.tip_deflection_dynamic(1.0)[0] == pytest.approx(
+        beam.tip_deflection_dynamic(1.0)[0], rel=5e-3)
+
+
+@pytest.fixture(scope="module")
+def two_levels():
+    return convergence(cell_sizes=(0.5, 0.25))
+
+
+@pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
+def test_quasi_static_tip_deflection_converges_at_second_order(two_levels, scheme):
+    rows = {r["cell_size"]: r for r in two_levels["rows"] if r["scheme"] == scheme.label}
+    assert all(r["stable"] for r in rows.values())
+    # measured at h = 0.5: -0.98 % (standard), +1.30 % (selective variants) against the 2-D FE
+    assert abs(rows[0.5]["tip_error_fe"]) < 0.015
+    assert abs(rows[0.25]["tip_error_fe"]) < abs(rows[0.5]["tip_error_fe"])
+    # theory: order 2 for displacements; measured 1.98-2.03 over 0.5 -> 0.25 -> 0.125
+    assert 1.7 < two_levels["orders"][scheme.label]["tip_error_fe"] < 2.3
+    assert rows[0.25]["energy_balance_error"] < 1e-3
+
+
+@pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
+def test_shear_profile_error_converges_at_first_order(two_levels, scheme):
+    order = two_levels["orders"][scheme.label]["shear_profile_error"]
+    # theory: order 1 for stresses from linear shape functions; measured 0.97-1.00
+    assert 0.8 < order < 1.2
+
+
+def test_selective_halves_the_shear_profile_error(two_levels):
+    by = {(r["scheme"], r["cell_size"]): r for r in two_levels["rows"]}
+    for h in (0.5, 0.25):
+        std = by[("standard", h)]["shear_profile_error"]
+        for s in ("selective", "selective-consistent"):
+            # measured ratio 0.53-0.54 at both cell sizes
+            assert by[(s, h)]["shear_profile_error"] < 0.6 * std
+            assert by[(s, h)]["within_cell_scatter"] < 1e-9  # one shear value per cell
+        assert by[("standard", h)]["within_cell_scatter"] > 0.2
+
+
+def test_stability_at_h_025_to_three_seconds():
+    result = stability(cell_sizes=(0.25,))
+    verdict = {r["scheme"]: r for r in result["rows"]}
+    # the paper's non-symmetric selective scheme blows up (measured at t = 1.04 s);
+    # the standard and the consistent selective schemes stay bounded
+    assert not verdict["selective"]["bounded"]
+    assert "energy blow-up" in verdict["selective"]["failure"]
+    assert verdict["standard"]["bounded"] and verdict["selective-consistent"]["bounded"]
+    assert verdict["standard"]["energy_error_max"] < 2e-3
+
+
+@pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
+def test_stable_at_the_critical_step_and_unstable_at_twice_it(scheme):
+    # the bisection finds 1.727 h/c for every scheme at h = 0.5 (slow test below)
+    base = get_scenario("cantilever-elastic").config
+    assert is_stable(base, scheme, 1.0)
+    assert not is_stable(base, scheme, 2.0)
+
+
+@pytest.mark.slow
+def test_full_convergence_and_selective_instability_on_the_finest_grid():
+    result = convergence()
+    by = {(r["scheme"], r["cell_size"]): r for r in result["rows"]}
+    assert not by[("selective", 0.125)]["stable"]
+    for s in ("standard", "selective-consistent"):
+        assert 1.8 < result["orders"][s]["tip_error_fe"] < 2.2
+        assert 0.85 < result["orders"][s]["shear_profile_error"] < 1.15
+        assert abs(by[(s, 0.125)]["tip_error_fe"]) < 1.5e-3
+
+
+@pytest.mark.slow
+def test_largest_stable_time_step():
+    result = timestep()
+    for row in result["rows"]:
+        # measured 1.727 (first unstable 1.733) for all three schemes
+        assert 1.0 < row["largest_stable_fraction"] < 2.0
