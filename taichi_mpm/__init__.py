@@ -3,9 +3,14 @@ standard and selective integration (Andersen, Andersen & Damkilde, NSCM-22, 2009
 
 Importing the package does not call ``ti.init``; the CLI (or your script) does.
 """
-from .config import Config, ConfigError, Plane, Support
-from .scenarios import SCENARIOS, build_solver, get_scenario
-from .schemes import Scheme
+import os
+
+# Taichi prints a banner to stdout on import; `taichi-mpm show > case.toml` must stay clean.
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+
+from .config import Config, ConfigError, Plane, Support  # noqa: E402
+from .scenarios import SCENARIOS, build_solver, get_scenario  # noqa: E402
+from .schemes import Scheme  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -5,9 +5,15 @@ This is the layer the CLI and the demos call. It assumes ``ti.init`` was done
 """
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import logging
 import math
 import shutil
+import signal
+import subprocess
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +47,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
-        """True when the run reached t_end without failure."""
+        """True when the run reached t_end without failure or interruption."""
         return self.summary["status"] == "ok"
 
 
@@ -70,35 +76,126 @@ def json_safe(value: object) -> object:
     return value
 
 
+class StopRequest:
+    """Context manager: while active, SIGINT and SIGTERM set ``requested`` instead of killing
+    the run, so the loop can stop cleanly at the end of the current output interval."""
+
+    def __init__(self) -> None:
+        self.requested: str | None = None
+        self._old: dict = {}
+
+    def _handler(self, signum: int, _frame: object) -> None:
+        self.requested = signal.Signals(signum).name
+
+    def __enter__(self) -> "StopRequest":
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def config_hash(config: Config, scheme: Scheme, precision: str) -> str:
+    """SHA-256 of the resolved configuration, the scheme and the precision."""
+    text = json.dumps({"parameters": json_safe(config.to_dict()), "scheme": scheme.label,
+                       "precision": precision}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def git_commit() -> str | None:
+    """The commit of the package's source tree when it is a git checkout, else None."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                             text=True, timeout=5, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
 def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
-             frames: bool = True) -> RunResult:
+             frames: bool = True, checkpoint_every: float = 0.0, resume: bool = False,
+             progress: bool = False) -> RunResult:
     """Run one scheme on one configuration and write the output contract into ``folder``.
 
-    The folder must exist (see :func:`prepare_folder`).
+    The folder must exist (see :func:`prepare_folder`). ``checkpoint_every`` (s of simulated
+    time, 0 = never) writes ``checkpoint.npz``; ``resume`` continues from the one in
+    ``folder``. SIGINT/SIGTERM stop the run at the end of the current output interval with
+    a checkpoint and ``"status": "interrupted"``.
     """
+    from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
+    from .progress import Progress
     from .render import write_frames  # matplotlib only when a run writes files
 
     folder = Path(folder)
     start = time.perf_counter()
     solver = build_solver(config, scheme)
-    solver.compile()
-    startup = time.perf_counter() - start
     records: list[Record] = []
     frame_snaps = []
+    energy_in = None
+    wall_before = 0.0
     last_good = None
+    if resume:
+        ckpt = read_checkpoint(folder)
+        solver.restore(ckpt.state)
+        records, frame_snaps = ckpt.records, ckpt.frames
+        energy_in, wall_before, last_good = ckpt.energy_in, ckpt.wall_time_s, ckpt.state
+    solver.compile()
+    startup = time.perf_counter() - start
+    precision = "f64" if ti.lang.impl.current_cfg().default_fp == ti.f64 else "f32"
+    summary = {
+        "status": "running",
+        "scenario": scenario,
+        "scheme": scheme.label,
+        "parameters": config.to_dict(),
+        "config_hash": config_hash(config, scheme, precision),
+        "dt": solver.dt,
+        "critical_dt": config.critical_dt,
+        "n_points": solver.state.n_points,
+        "frames_requested": frames,
+        "taichi_version": ".".join(str(v) for v in ti.__version__),
+        "arch": str(ti.lang.impl.current_cfg().arch).split(".")[-1],
+        "precision": precision,
+        "fused_kernels": solver.fused,
+        "package_version": __version__,
+        "git_commit": git_commit(),
+    }
+    write_json(folder / "summary.json", json_safe(summary))
     failure = None
-    for record in simulate(solver, frames=True):
-        if record.failure is not None:
-            failure = record.failure
-            break
-        records.append(record)
-        if record.snapshot is not None:
+    interrupted = None
+    wall = wall_before
+    bar = Progress(f"{scenario}/{scheme.label}", config.t_end, enabled=progress)
+    next_checkpoint = (records[-1].t if records else 0.0) + checkpoint_every
+
+    def checkpoint() -> None:
+        write_checkpoint(folder, Checkpoint(last_good, records, frame_snaps, energy_in, wall))
+
+    with StopRequest() as stop:
+        for record in simulate(solver, initial_record=not records, energy_in=energy_in):
+            if energy_in is None:
+                energy_in = record.totals.kinetic + record.totals.strain
+            wall = wall_before + record.wall_time_s
+            if record.failure is not None:
+                failure = record.failure
+                break
             last_good = record.snapshot
-            if frames:
+            if record.frame and frames:
                 frame_snaps.append(record.snapshot)
-    wall = records[-1].wall_time_s if failure is None else record.wall_time_s
+            records.append(dataclasses.replace(record, snapshot=None))
+            write_history(folder / "history.csv", records)
+            bar.update(record.t, record.step)
+            if checkpoint_every > 0 and record.t >= next_checkpoint - 1e-9 * config.t_end:
+                checkpoint()
+                next_checkpoint += checkpoint_every
+            if stop.requested:
+                interrupted = stop.requested
+                checkpoint()
+                break
+    bar.close()
     final = last_good
-    write_history(folder / "history.csv", records)
     write_points(folder / "points_final.npz", final)
     n_frames = 0
     if frames:
@@ -106,16 +203,10 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         spacing = config.cell_size / config.points_per_cell
         n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))
     totals = records[-1].totals
-    summary = {
-        "status": "ok" if failure is None else "failed",
-        "scenario": scenario,
-        "scheme": scheme.label,
-        "parameters": config.to_dict(),
-        "dt": solver.dt,
-        "critical_dt": config.critical_dt,
+    summary.update({
+        "status": "failed" if failure else ("interrupted" if interrupted else "ok"),
         "steps": records[-1].step,
         "t_end": records[-1].t,
-        "n_points": solver.state.n_points,
         "stress_extremes": stress_extremes(final),
         "tip_deflection": totals.tip_deflection,
         "energy": {"kinetic": totals.kinetic, "strain": totals.strain,
@@ -130,12 +221,8 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         "wall_time_s": wall,
         "startup_s": startup,
         "frames": n_frames,
-        "taichi_version": ".".join(str(v) for v in ti.__version__),
-        "arch": str(ti.lang.impl.current_cfg().arch).split(".")[-1],
-        "precision": "f64" if ti.lang.impl.current_cfg().default_fp == ti.f64 else "f32",
-        "fused_kernels": solver.fused,
-        "package_version": __version__,
-    }
+        "resumed": resume,
+    })
     if config.support is Support.CLAMPED_LEFT:
         beam = Cantilever.from_config(config)
         summary["reference"] = {
@@ -146,15 +233,20 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         }
     if failure is not None:
         step, reason = failure
-        summary["failure"] = {"step": step, "t": step * solver.dt, "reason": reason}
-        summary["steps"] = records[-1].step
+        summary["failure"] = {"step": step, "t": step * solver.dt, "reason": reason,
+                              "last_good_t": records[-1].t}
+    if interrupted is not None:
+        summary["interrupted"] = {"signal": interrupted, "step": records[-1].step,
+                                  "t": records[-1].t, "resume": f"taichi-mpm resume {folder}"}
     write_json(folder / "summary.json", json_safe(summary))
     return RunResult(summary=summary, folder=folder, final=final, records=records)
 
 
 def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder: Path,
-                    frames: bool = True) -> dict[str, RunResult]:
-    """Run every scheme into ``folder/<scheme>/`` and draw the side-by-side figures."""
+                    frames: bool = True, progress: bool = False) -> dict[str, RunResult]:
+    """Run every scheme into ``folder/<scheme>/`` and draw the side-by-side figures.
+
+    An interrupted scheme ends the comparison (no figures are drawn)."""
     from .render import comparison_figure, energy_figure, tip_figure
 
     folder = Path(folder)
@@ -162,7 +254,10 @@ def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder
     for scheme in schemes:
         sub = folder / scheme.label
         sub.mkdir(parents=True, exist_ok=True)
-        results[scheme.label] = run_case(config, scheme, scenario, sub, frames=frames)
+        results[scheme.label] = run_case(config, scheme, scenario, sub, frames=frames,
+                                         progress=progress)
+        if results[scheme.label].summary["status"] == "interrupted":
+            return results
     spacing = config.cell_size / config.points_per_cell
     comparison_figure({k: r.final for k, r in results.items()}, folder / "comparison.png",
                       scenario, spacing)

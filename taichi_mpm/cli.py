@@ -1,13 +1,17 @@
-"""Command line: ``taichi-mpm run|compare|list``.
+"""Command line: ``taichi-mpm run|compare|study|resume|show|list``.
 
 The only place besides the tests that calls ``ti.init``. Names typed by the
 user are mapped to enums here, at the edge; bad input ends in one line on
-stderr and exit code 2.
+stderr and exit code 2, before anything is written.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import json
 import logging
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,6 +26,7 @@ log = logging.getLogger("taichi_mpm")
 ARCHES = ("cpu", "cuda", "vulkan", "metal")
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
+EXIT_INTERRUPTED = 130
 
 
 class CliError(Exception):
@@ -33,19 +38,27 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def init_taichi(arch: str = "cpu", precision: str = "f64") -> None:
-    """``ti.init`` for ``arch`` and ``precision``, unless Taichi already runs with both."""
+def init_taichi(arch: str = "cpu", precision: str = "f64", deterministic: bool = False) -> None:
+    """``ti.init`` for ``arch`` and ``precision``, unless Taichi already runs with both.
+
+    ``deterministic`` runs the CPU backend on one thread, so that the parallel kernels' atomic
+    sums are added in a fixed order and repeated runs agree bit for bit.
+    """
     import taichi as ti
 
     fp = ti.f64 if precision == "f64" else ti.f32
     target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "metal": ti.metal}[arch]
     impl = ti.lang.impl
-    if impl.get_runtime().prog is not None:
+    if impl.get_runtime().prog is not None and not deterministic:
         cfg = impl.current_cfg()
         same_arch = (arch == "cpu" and cfg.arch in (ti.x64, ti.arm64)) or cfg.arch == target
         if same_arch and cfg.default_fp == fp:
             return
-    ti.init(arch=target, default_fp=fp, log_level=ti.WARN)
+    extra = {"cpu_max_num_threads": 1} if deterministic else {}
+    banner = io.StringIO()  # ti.init prints "[Taichi] Starting on arch=..." to stdout
+    with contextlib.redirect_stdout(banner):
+        ti.init(arch=target, default_fp=fp, log_level=ti.WARN, **extra)
+    log.debug(banner.getvalue().strip())
 
 
 def parse_sets(pairs: Sequence[str]) -> dict[str, str]:
@@ -73,59 +86,15 @@ def parse_schemes(text: str) -> list[Scheme]:
     return schemes
 
 
-def resolve_config(scenario: str, sets: Sequence[str]) -> Config:
-    """The scenario's configuration with the ``--set`` overrides applied."""
-    return with_overrides(get_scenario(scenario).config, parse_sets(sets))
+def resolve_case(scenario: str, sets: Sequence[str]) -> tuple[str, Config]:
+    """``(label, config)`` of a scenario name or a ``.toml`` case file, with ``--set`` applied."""
+    if scenario.endswith(".toml"):
+        from .config_file import load_case
 
-
-def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="scenario name (see 'taichi-mpm list')")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a parameter (repeatable), e.g. --set cell_size=0.25")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend")
-    p.add_argument("--precision", choices=("f64", "f32"), default="f64",
-                   help="floating-point precision of all fields")
-    p.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace a non-empty output folder")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("-v", "--verbose", action="store_true", help="log more")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``taichi-mpm``."""
-    fmt = argparse.ArgumentDefaultsHelpFormatter
-    parser = _Parser(prog="taichi-mpm", formatter_class=fmt,
-                     description="Explicit MPM sandbox: standard vs selective integration "
-                                 "(Andersen, Andersen & Damkilde, NSCM-22, 2009).")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    p_run = sub.add_parser("run", formatter_class=fmt, help="run one scheme on a scenario")
-    _add_common(p_run)
-    p_run.add_argument("--scheme", default="standard",
-                       help="integration scheme: " + ", ".join(s.label for s in Scheme))
-    p_cmp = sub.add_parser("compare", formatter_class=fmt,
-                           help="run several schemes on a scenario and draw them side by side")
-    _add_common(p_cmp)
-    p_cmp.add_argument("--schemes", default="standard,selective",
-                       help="comma-separated schemes: " + ", ".join(s.label for s in Scheme))
-    p_study = sub.add_parser("study", formatter_class=fmt,
-                             help="verification study: convergence, stability or timestep")
-    p_study.add_argument("name", choices=("convergence", "stability", "timestep"))
-    p_study.add_argument("--out", type=Path, required=True, help="output folder")
-    p_study.add_argument("--schemes", default=",".join(s.label for s in Scheme),
-                         help="comma-separated schemes")
-    p_study.add_argument("--cell-sizes", default=None,
-                         help="comma-separated cell sizes in m (convergence: 0.5,0.25,0.125; "
-                              "stability: 0.5,0.25; timestep: 0.5)")
-    p_study.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend")
-    p_study.add_argument("--precision", choices=("f64", "f32"), default="f64",
-                         help="floating-point precision of all fields")
-    p_study.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
-    p_study.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    p_study.add_argument("-v", "--verbose", action="store_true", help="log every case")
-    sub.add_parser("list", formatter_class=fmt, help="list scenarios, schemes and parameters")
-    return parser
+        label, base = load_case(Path(scenario))
+    else:
+        label, base = scenario, get_scenario(scenario).config
+    return label, with_overrides(base, parse_sets(sets))
 
 
 def parse_cell_sizes(text: str | None) -> list[float] | None:
@@ -136,9 +105,198 @@ def parse_cell_sizes(text: str | None) -> list[float] | None:
         sizes = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise CliError(f"--cell-sizes '{text}' is malformed: expected numbers, e.g. 0.5,0.25") from None
-    if not sizes or any(not (s > 0 and s < float("inf")) for s in sizes):
+    if not sizes or any(not (0 < s < math.inf) for s in sizes):
         raise CliError(f"--cell-sizes '{text}' is out of range: each must be finite and > 0")
     return sizes
+
+
+def _add_backend(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend")
+    p.add_argument("--precision", choices=("f64", "f32"), default="f64",
+                   help="floating-point precision of all fields")
+    p.add_argument("--deterministic", action="store_true",
+                   help="one CPU thread: bitwise repeatable parallel kernels")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("-v", "--verbose", action="store_true", help="log more")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario name (see 'taichi-mpm list') or a .toml case file")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a parameter (repeatable), e.g. --set cell_size=0.25")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    _add_backend(p)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``taichi-mpm``."""
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    parser = _Parser(prog="taichi-mpm", formatter_class=fmt,
+                     description="Explicit MPM sandbox: standard vs selective integration "
+                                 "(Andersen, Andersen & Damkilde, NSCM-22, 2009).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p_run = sub.add_parser("run", formatter_class=fmt, help="run one scheme on a scenario")
+    _add_run_options(p_run)
+    p_run.add_argument("--scheme", default="standard",
+                       help="integration scheme: " + ", ".join(s.label for s in Scheme))
+    p_run.add_argument("--checkpoint-every", type=float, default=0.0, metavar="T",
+                       help="write checkpoint.npz every T seconds of simulated time (0 = never)")
+    p_cmp = sub.add_parser("compare", formatter_class=fmt,
+                           help="run several schemes on a scenario and draw them side by side")
+    _add_run_options(p_cmp)
+    p_cmp.add_argument("--schemes", default="standard,selective",
+                       help="comma-separated schemes: " + ", ".join(s.label for s in Scheme))
+    p_res = sub.add_parser("resume", formatter_class=fmt,
+                           help="continue an interrupted or checkpointed run in its folder")
+    p_res.add_argument("folder", type=Path, help="output folder of the run")
+    p_res.add_argument("--checkpoint-every", type=float, default=0.0, metavar="T",
+                       help="write checkpoint.npz every T seconds of simulated time (0 = never)")
+    _add_backend(p_res)
+    p_study = sub.add_parser("study", formatter_class=fmt,
+                             help="verification study: convergence, stability or timestep")
+    p_study.add_argument("name", choices=("convergence", "stability", "timestep"))
+    p_study.add_argument("--out", type=Path, required=True, help="output folder")
+    p_study.add_argument("--schemes", default=",".join(s.label for s in Scheme),
+                         help="comma-separated schemes")
+    p_study.add_argument("--cell-sizes", default=None,
+                         help="comma-separated cell sizes in m (convergence: 0.5,0.25,0.125; "
+                              "stability: 0.5,0.25; timestep: 0.5)")
+    p_study.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    _add_backend(p_study)
+    p_show = sub.add_parser("show", formatter_class=fmt,
+                            help="print a scenario as a TOML case file to edit")
+    p_show.add_argument("scenario", help="scenario name or .toml case file")
+    p_show.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter (repeatable)")
+    sub.add_parser("list", formatter_class=fmt, help="list scenarios, schemes and parameters")
+    return parser
+
+
+def list_text() -> str:
+    """What ``taichi-mpm list`` prints."""
+    lines = ["scenarios:"]
+    lines += [f"  {s.name:24s} {s.description}" for s in SCENARIOS.values()]
+    lines += ["", "schemes:"]
+    lines += [f"  {s.label:24s} {SCHEME_HELP[s]}" for s in Scheme]
+    lines += ["", "parameters (--set NAME=VALUE; default = cantilever-elastic):"]
+    defaults = Config().to_dict()
+    lines += [f"  {name:20s} {str(defaults[name]):>14s}  {text}" for name, text in PARAMETER_HELP.items()]
+    return "\n".join(lines)
+
+
+def _fail(message: object) -> int:
+    print(f"taichi-mpm: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _exit_code(results: dict) -> int:
+    statuses = [r.summary["status"] for r in results.values()]
+    for r in results.values():
+        if r.summary["status"] == "failed":
+            f = r.summary["failure"]
+            print(f"taichi-mpm: error: run '{r.summary['scheme']}' failed at step {f['step']} "
+                  f"(t = {f['t']:.6g} s): {f['reason']}; outputs up to t = {f['last_good_t']:.6g} s "
+                  f"kept in {r.folder}", file=sys.stderr)
+        if r.summary["status"] == "interrupted":
+            i = r.summary["interrupted"]
+            print(f"taichi-mpm: interrupted by {i['signal']} at step {i['step']} "
+                  f"(t = {i['t']:.6g} s); continue with: {i['resume']}", file=sys.stderr)
+    if "interrupted" in statuses:
+        return EXIT_INTERRUPTED
+    return EXIT_RUN_FAILED if "failed" in statuses else 0
+
+
+def _report(results: dict, out: Path, quiet: bool) -> None:
+    from .app import diagnostics_table, summary_table
+
+    if not quiet:
+        print(summary_table(results))
+        print()
+        print(diagnostics_table(results))
+        print(f"wrote {out}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    if args.command == "list":
+        print(list_text())
+        return 0
+    if args.command == "show":
+        from .config_file import case_text
+
+        try:
+            label, config = resolve_case(args.scenario, args.sets)
+        except (ConfigError, CliError) as exc:
+            return _fail(exc)
+        sys.stdout.write(case_text(label, config))
+        return 0
+    logging.basicConfig(level=logging.DEBUG if args.verbose else
+                        (logging.ERROR if args.quiet else logging.WARNING),
+                        format="%(message)s")
+    if args.command == "study":
+        return run_study(args)
+    if args.command == "resume":
+        return run_resume(args)
+    try:
+        label, config = resolve_case(args.scenario, args.sets)
+        if args.command == "run":
+            schemes = parse_schemes(args.scheme)
+            if len(schemes) != 1:
+                raise CliError(f"--scheme '{args.scheme}' must name exactly one scheme")
+            _check_checkpoint_every(args.checkpoint_every)
+        else:
+            schemes = parse_schemes(args.schemes)
+        prepare_folder(args.out, args.overwrite)
+    except (ConfigError, CliError, OutputExistsError) as exc:
+        return _fail(exc)
+    init_taichi(args.arch, args.precision, args.deterministic)
+    from .app import compare_schemes, run_case
+
+    progress = not args.quiet
+    if args.command == "run":
+        result = run_case(config, schemes[0], label, args.out, frames=not args.no_frames,
+                          checkpoint_every=args.checkpoint_every, progress=progress)
+        results = {schemes[0].label: result}
+    else:
+        results = compare_schemes(config, schemes, label, args.out, frames=not args.no_frames,
+                                  progress=progress)
+    _report(results, args.out, args.quiet)
+    return _exit_code(results)
+
+
+def _check_checkpoint_every(value: float) -> None:
+    if not (math.isfinite(value) and value >= 0.0):
+        raise CliError(f"--checkpoint-every {value!r} is out of range: must be finite and >= 0")
+
+
+def run_resume(args: argparse.Namespace) -> int:
+    """``taichi-mpm resume DIR``: continue from DIR/checkpoint.npz with DIR's configuration."""
+    folder = args.folder
+    try:
+        _check_checkpoint_every(args.checkpoint_every)
+        summary_path = folder / "summary.json"
+        if not (folder / "checkpoint.npz").is_file() or not summary_path.is_file():
+            raise CliError(f"'{folder}' holds no resumable run (summary.json and checkpoint.npz)")
+        summary = json.loads(summary_path.read_text())
+        if summary.get("status") == "ok":
+            raise CliError(f"the run in '{folder}' is complete (status ok); nothing to resume")
+        config = with_overrides(Config(), summary["parameters"])
+        scheme = Scheme.from_label(summary["scheme"])
+    except (ConfigError, CliError, ValueError, KeyError) as exc:
+        return _fail(exc)
+    init_taichi(args.arch, summary.get("precision", args.precision), args.deterministic)
+    from .app import run_case
+
+    result = run_case(config, scheme, summary["scenario"], folder,
+                      frames=summary.get("frames_requested", True),
+                      checkpoint_every=args.checkpoint_every, resume=True,
+                      progress=not args.quiet)
+    results = {scheme.label: result}
+    _report(results, folder, args.quiet)
+    return _exit_code(results)
 
 
 def run_study(args: argparse.Namespace) -> int:
@@ -148,78 +306,19 @@ def run_study(args: argparse.Namespace) -> int:
     try:
         schemes = parse_schemes(args.schemes)
         sizes = parse_cell_sizes(args.cell_sizes)
+        if sizes is not None and args.name == "timestep" and len(sizes) != 1:
+            raise CliError("--cell-sizes for the timestep study takes one value")
         prepare_folder(args.out, args.overwrite)
     except (CliError, OutputExistsError) as exc:
-        print(f"taichi-mpm: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    init_taichi(args.arch, args.precision)
+        return _fail(exc)
+    init_taichi(args.arch, args.precision, args.deterministic)
     kwargs: dict = {"schemes": schemes}
     if sizes is not None:
-        if args.name == "timestep":
-            if len(sizes) != 1:
-                print("taichi-mpm: error: --cell-sizes for timestep takes one value", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            kwargs["cell_size"] = sizes[0]
-        else:
-            kwargs["cell_sizes"] = sizes
+        kwargs["cell_size" if args.name == "timestep" else "cell_sizes"] = (
+            sizes[0] if args.name == "timestep" else sizes)
     result = STUDIES[args.name](**kwargs)
     write_study(result, args.out)
     if not args.quiet:
         print(markdown(result))
         print(f"wrote {args.out}")
     return 0
-
-
-def list_text() -> str:
-    """What ``taichi-mpm list`` prints."""
-    lines = ["scenarios:"]
-    lines += [f"  {s.name:22s} {s.description}" for s in SCENARIOS.values()]
-    lines += ["", "schemes:"]
-    lines += [f"  {s.label:22s} {SCHEME_HELP[s]}" for s in Scheme]
-    lines += ["", "parameters (--set NAME=VALUE; default = cantilever-elastic):"]
-    defaults = Config().to_dict()
-    lines += [f"  {name:20s} {str(defaults[name]):>14s}  {text}" for name, text in PARAMETER_HELP.items()]
-    return "\n".join(lines)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code."""
-    args = build_parser().parse_args(argv)
-    if args.command == "list":
-        print(list_text())
-        return 0
-    logging.basicConfig(level=logging.DEBUG if args.verbose else
-                        (logging.ERROR if args.quiet else logging.WARNING),
-                        format="%(message)s")
-    if args.command == "study":
-        return run_study(args)
-    try:
-        config = resolve_config(args.scenario, args.sets)
-        schemes = (parse_schemes(args.scheme) if args.command == "run"
-                   else parse_schemes(args.schemes))
-        if args.command == "run" and len(schemes) != 1:
-            raise CliError(f"--scheme '{args.scheme}' must name exactly one scheme")
-        prepare_folder(args.out, args.overwrite)
-    except (ConfigError, CliError, OutputExistsError) as exc:
-        print(f"taichi-mpm: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    init_taichi(args.arch, args.precision)
-    from .app import compare_schemes, diagnostics_table, run_case, summary_table
-
-    if args.command == "run":
-        result = run_case(config, schemes[0], args.scenario, args.out, frames=not args.no_frames)
-        results = {schemes[0].label: result}
-    else:
-        results = compare_schemes(config, schemes, args.scenario, args.out,
-                                  frames=not args.no_frames)
-    if not args.quiet:
-        print(summary_table(results))
-        print()
-        print(diagnostics_table(results))
-        print(f"wrote {args.out}")
-    failed = [r for r in results.values() if not r.ok]
-    for r in failed:
-        f = r.summary["failure"]
-        print(f"taichi-mpm: error: run '{r.summary['scheme']}' failed at step {f['step']} "
-              f"(t = {f['t']:.6g} s): {f['reason']}", file=sys.stderr)
-    return EXIT_RUN_FAILED if failed else 0

@@ -161,6 +161,11 @@ class Solver:
         """Numpy copy of the point state at the current time."""
         return self.state.snapshot(self.time, self.step_count)
 
+    def restore(self, snap: Snapshot) -> None:
+        """Continue from ``snap`` (a snapshot of this model taken at step ``snap.step``)."""
+        self.state.restore(snap)
+        self.step_count = snap.step
+
     # ----- phase functions: one point or one node -----
     @ti.func
     def _time(self, step):

@@ -90,6 +90,16 @@ class State:
         self.first_bad_step[None] = np.iinfo(np.int32).max
         self.bad_reason[None] = 0
 
+    def restore(self, snap: Snapshot) -> None:
+        """Set the point fields from a snapshot of the same model (checkpoint restart)."""
+        for name, field in (("x0", self.x0_p), ("x", self.x_p), ("v", self.v_p),
+                            ("stress", self.sigma_p), ("mass", self.M_p), ("volume", self.V_p),
+                            ("plastic_strain", self.epsp_p),
+                            ("plastic_dissipation", self.diss_p), ("gravity_work", self.wg_p),
+                            ("damping_dissipation", self.wd_p)):
+            field.from_numpy(getattr(snap, name))
+        self.yield_p.from_numpy(snap.yielding.astype(np.int32))
+
     def snapshot(self, t: float, step: int) -> Snapshot:
         """Copy the point state to numpy."""
         return Snapshot(t=t, step=step, x0=self.x0_p.to_numpy(), x=self.x_p.to_numpy(),

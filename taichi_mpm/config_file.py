@@ -1,0 +1,72 @@
+"""Case files: a scenario as TOML, read and written with every parameter named.
+
+    scenario = "cantilever-plastic"   # base configuration (optional) and output label
+    [parameters]
+    cell_size = 0.25                  # overrides of the base, in SI units
+
+Unknown keys, at the top level or among the parameters, are errors.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from .config import PARAMETER_HELP, Config, ConfigError, _suggest, with_overrides
+from .scenarios import SCENARIOS, get_scenario
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+TOP_LEVEL_KEYS = ("scenario", "parameters")
+
+
+def load_case(path: Path) -> tuple[str, Config]:
+    """``(scenario label, config)`` of a TOML case file; ConfigError naming the file otherwise."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"case file '{path}' does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"case file '{path}' cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"case file '{path}' is not valid TOML: {exc}") from None
+    for key in data:
+        if key not in TOP_LEVEL_KEYS:
+            raise ConfigError(f"{path}: unknown key '{key}'{_suggest(key, TOP_LEVEL_KEYS)}: "
+                              f"must be one of {', '.join(TOP_LEVEL_KEYS)}")
+    scenario = data.get("scenario", path.stem)
+    if not isinstance(scenario, str):
+        raise ConfigError(f"{path}: 'scenario' = {scenario!r} must be a string")
+    params = data.get("parameters", {})
+    if not isinstance(params, dict):
+        raise ConfigError(f"{path}: 'parameters' must be a table")
+    base = get_scenario(scenario).config if scenario in SCENARIOS else Config()
+    try:
+        return scenario, with_overrides(base, params)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def case_text(scenario: str, config: Config) -> str:
+    """The TOML case file of ``config`` with every parameter and its meaning."""
+    lines = [f"# taichi-mpm case file: edit, then run with  taichi-mpm run FILE.toml --out DIR",
+             f"scenario = {_toml_value(scenario)}", "", "[parameters]"]
+    for name, value in config.to_dict().items():
+        lines.append(f"{name} = {_toml_value(value)}  # {PARAMETER_HELP[name]}")
+    return "\n".join(lines) + "\n"
