@@ -8,6 +8,7 @@ finite-element model), never from the MPM code.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -39,7 +40,7 @@ def _run(config: Config, scheme: Scheme, dt: float | None = None) -> dict:
     solver = build_solver(config, scheme, dt=dt)
     solver.compile()
     start = time.perf_counter()
-    records = list(simulate(solver, frames=False))
+    records = [dataclasses.replace(r, snapshot=None) for r in simulate(solver)]
     wall = time.perf_counter() - start
     last = records[-1]
     return {"records": records, "totals": last.totals, "failure": last.failure,

@@ -31,10 +31,10 @@ def elastic_runs():
         solver = build_solver(ELASTIC.replace(t_end=2.0), scheme)
         records = []
         at_one = None
-        for r in simulate(solver, frames=False):
+        for r in simulate(solver):
             records.append(r)
             if abs(r.t - 1.0) < 1e-9:
-                at_one = solver.snapshot()
+                at_one = r.snapshot
         runs[scheme] = (records, at_one)
     return runs
 
