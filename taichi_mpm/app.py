@@ -159,7 +159,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         "taichi_version": ".".join(str(v) for v in ti.__version__),
         "arch": str(ti.lang.impl.current_cfg().arch).split(".")[-1],
         "precision": precision,
-        "fused_kernels": solver.fused,
+        "kernel_path": solver.path.value,
         "package_version": __version__,
         "git_commit": git_commit(),
     }

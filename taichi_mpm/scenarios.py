@@ -16,7 +16,7 @@ import numpy as np
 
 from .config import Config, ConfigError, Support
 from .schemes import Scheme
-from .solver import Solver
+from .solver import KernelPath, Solver
 from .state import GridSpec, State
 
 
@@ -84,10 +84,10 @@ def seed_points(config: Config) -> dict[str, np.ndarray]:
     n = config.points_per_cell
     cx, cy = round(config.length / h), round(config.height / h)
     sub = (np.arange(n) + 0.5) / n
-    xs = (np.arange(cx)[:, None] + sub[None, :]).ravel() * h
-    ys = (np.arange(cy)[:, None] + sub[None, :]).ravel() * h
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    x0 = np.stack([X.ravel(), Y.ravel()], axis=1)
+    # cell-major order (cell x, cell y, then the points inside the cell): neighbours in
+    # memory are neighbours in space, which the gather kernels' cell binning relies on
+    ci, cj, si, sj = np.meshgrid(np.arange(cx), np.arange(cy), sub, sub, indexing="ij")
+    x0 = np.stack([(ci + si).ravel(), (cj + sj).ravel()], axis=1) * h
     volume = np.full(len(x0), (h / n) ** 2)
     v = np.tile([config.initial_velocity_x, config.initial_velocity_y], (len(x0), 1))
     return {"x0": x0, "x": x0.copy(), "v": v.astype(float), "mass": config.density * volume,
@@ -125,15 +125,15 @@ def free_dofs(config: Config, grid: GridSpec) -> np.ndarray:
     return free
 
 
-def build_solver(config: Config, scheme: Scheme, fused: bool | None = None,
+def build_solver(config: Config, scheme: Scheme, path: KernelPath | None = None,
                  dt: float | None = None) -> Solver:
     """Allocate fields for ``config``, seed the points and return a solver at t = 0.
 
-    ``fused`` forces the kernel path (None: automatic); ``dt`` overrides the validated time
+    ``path`` forces the kernel path (None: automatic); ``dt`` overrides the validated time
     step, for stability studies only. Requires ``ti.init`` to have been called.
     """
     grid = grid_spec(config)
     points = seed_points(config)
     state = State(len(points["x0"]), grid)
     state.load(points, free_dofs(config, grid))
-    return Solver(config, scheme, state, fused=fused, dt=dt)
+    return Solver(config, scheme, state, path=path, dt=dt)

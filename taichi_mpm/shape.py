@@ -22,10 +22,10 @@ def locate(x, origin, inv_h):
 
 
 @ti.func
-def weight_and_gradient(fx, a: ti.template(), b: ti.template(), inv_h):
-    """Phi_i and grad Phi_i (1/m) of node (a, b) of the cell, at local coordinate fx."""
-    wx = fx[0] if ti.static(a == 1) else 1.0 - fx[0]
-    wy = fx[1] if ti.static(b == 1) else 1.0 - fx[1]
-    sx = 1.0 if ti.static(a == 1) else -1.0
-    sy = 1.0 if ti.static(b == 1) else -1.0
-    return wx * wy, ti.Vector([sx * wy, wx * sy]) * inv_h
+def weight_and_gradient(fx, a, b, inv_h):
+    """Phi_i and grad Phi_i (1/m) of node (a, b), a, b in {0, 1}, of the cell at local
+    coordinate fx: w_a(s) = a s + (1 - a)(1 - s), w_a'(s) = 2a - 1 (folds to constants
+    when a, b are compile-time)."""
+    wx = a * fx[0] + (1 - a) * (1.0 - fx[0])
+    wy = b * fx[1] + (1 - b) * (1.0 - fx[1])
+    return wx * wy, ti.Vector([(2 * a - 1) * wy, wx * (2 * b - 1)]) * inv_h

@@ -24,12 +24,20 @@ Energy bookkeeping per point: wg_p += M_p b(t) . dx_p (work of gravity) and
 diss_p += V_p sigma_new : (deps - C^-1 dsigma) (plastic dissipation), so that
 kinetic + strain + dissipation - gravity work is the balance error.
 
-Every phase is a ``@ti.func`` of one point or one node. Small problems on the
-CPU run many steps inside one kernel launch with serial loops (the launch cost
-of a parallel loop, ~0.1 ms, would dominate); large ones launch one parallel
-kernel per phase. Both call the same phase functions.
+Every phase is a ``@ti.func`` of one point or one node, and the two transfers to
+the grid are written once as the contribution of one point to one node. Three
+kernel paths (:class:`KernelPath`) call them:
+
+- ``FUSED``: small problems on the CPU run many steps inside one kernel launch with
+  serial loops (the launch cost of a parallel loop, ~0.1 ms, would dominate);
+- ``SCATTER``: one parallel kernel per phase, points scatter to nodes with atomic adds
+  (the straightforward MPM; the right choice on a GPU);
+- ``GATHER``: large problems on the CPU bin the points by cell every step (a counting
+  sort with a cell-to-point index) and let every node gather from the points of its four
+  cells, so the transfers to the grid need no floating-point atomics.
 """
 
+import enum
 import logging
 from dataclasses import dataclass
 
@@ -45,6 +53,22 @@ from .state import Snapshot, State
 log = logging.getLogger(__name__)
 
 FUSED_MAX_POINTS = 8192  # CPU runs up to this many points as serial multi-step kernels
+
+
+class KernelPath(enum.Enum):
+    """How one step is launched (results agree to round-off)."""
+
+    FUSED = "fused"
+    SCATTER = "scatter"
+    GATHER = "gather"
+
+
+def default_path(n_points: int) -> KernelPath:
+    """FUSED for small CPU problems, GATHER for large ones, SCATTER on a GPU."""
+    on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+    if not on_cpu:
+        return KernelPath.SCATTER
+    return KernelPath.FUSED if n_points <= FUSED_MAX_POINTS else KernelPath.GATHER
 MAX_STEPS_PER_LAUNCH = 1 << 20
 
 BAD_NONFINITE = 1
@@ -74,17 +98,22 @@ class Solver:
     """Owns a :class:`State` and the kernels of one step for one scheme."""
 
     def __init__(self, config: Config, scheme: Scheme, state: State,
-                 fused: bool | None = None, dt: float | None = None) -> None:
+                 path: KernelPath | None = None, dt: float | None = None) -> None:
         self.config = config
         self.scheme = scheme
         self.state = state
         # dt overrides config.time_step, unchecked: only for stability studies past h / c
         self.dt = config.time_step if dt is None else dt
         self.step_count = 0
-        if fused is None:
-            on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
-            fused = on_cpu and state.n_points <= FUSED_MAX_POINTS
-        self.fused = fused
+        self.path = default_path(state.n_points) if path is None else path
+        nx, ny = state.grid.shape
+        self._n_cells = (nx - 1) * (ny - 1)
+        if self.path is KernelPath.GATHER:
+            self._cell_count = ti.field(ti.i32, self._n_cells)  # points per cell
+            self._cell_start = ti.field(ti.i32, self._n_cells)  # first slot of each cell
+            self._cell_p = ti.field(ti.i32, state.n_points)  # cell of each point
+            self._slot_p = ti.field(ti.i32, state.n_points)  # rank of the point in its cell
+            self._order = ti.field(ti.i32, state.n_points)  # point indices sorted by cell
         self._totals = ti.field(float, 6)
         # compile-time constants of the kernels
         g = state.grid
@@ -107,7 +136,7 @@ class Solver:
         """Run ``n_steps`` explicit steps."""
         while n_steps > 0:
             n = min(n_steps, MAX_STEPS_PER_LAUNCH)
-            if self.fused:
+            if self.path is KernelPath.FUSED:
                 self._advance_fused(n, self.step_count, self.scheme)
             else:
                 for k in range(n):
@@ -118,16 +147,22 @@ class Solver:
     def _step_parallel(self, step: int, n_points: int | None = None, n_rows: int | None = None) -> None:
         n_p = self.state.n_points if n_points is None else n_points
         n_x = self._nodes[0] if n_rows is None else n_rows
-        self._clear_grid(n_x)
-        self._p2g(n_p, step, self.scheme)
-        self._grid_acceleration(n_x)
-        self._g2p_remap(n_p)
-        self._grid_velocity(n_x)
+        if self.path is KernelPath.GATHER:
+            self._bin_points(n_p, 0 if n_points == 0 else self._n_cells)
+            self._p2g_gather(n_x, step, self.scheme)
+            self._g2p(n_p)
+            self._remap_gather(n_x)
+        else:
+            self._clear_grid(n_x)
+            self._p2g(n_p, step, self.scheme)
+            self._grid_acceleration(n_x)
+            self._g2p_remap(n_p)
+            self._grid_velocity(n_x)
         self._update_points(n_p, step, self.scheme)
 
     def compile(self) -> None:
         """Compile every kernel of this solver by launching each on no work."""
-        if self.fused:
+        if self.path is KernelPath.FUSED:
             self._advance_fused(0, self.step_count, self.scheme)
         else:
             self._step_parallel(self.step_count, 0, 0)
@@ -194,22 +229,28 @@ class Solver:
         s.f_i[I] = ti.Vector.zero(float, 2)
 
     @ti.func
+    def _p2g_contribution(self, p, fx, a, c, b, scheme: ti.template()):
+        """Mass N M_p and force -V_p sigma_p . G + N M_p b that point p gives node (a, c) of
+        its cell (the shear part of the stress paired with G_ic when the scheme says so)."""
+        s = self.state
+        sig = s.sigma_p[p]
+        N, G = weight_and_gradient(fx, a, c, self._inv_h)
+        Gs = G  # gradient paired with the shear stress
+        if ti.static(scheme.value.shear_force_at_centre):
+            _, Gs = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)
+        f_int = -s.V_p[p] * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1], sig[3] * Gs[0] + sig[1] * G[1]])
+        return N * s.M_p[p], f_int + N * s.M_p[p] * b
+
+    @ti.func
     def _p2g_point(self, p, step, scheme: ti.template()):
         s = self.state
         base, fx = self._cell(s.x_p[p])
-        sig = s.sigma_p[p]
-        V = s.V_p[p]
-        M = s.M_p[p]
         b = self._body_force(step)
         for a, c in ti.static(ti.ndrange(2, 2)):
-            N, G = weight_and_gradient(fx, a, c, self._inv_h)
-            Gs = G  # gradient paired with the shear stress
-            if ti.static(scheme.value.shear_force_at_centre):
-                _, Gs = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)
-            f_int = -V * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1], sig[3] * Gs[0] + sig[1] * G[1]])
+            m, f = self._p2g_contribution(p, fx, a, c, b, scheme)
             I = base + ti.Vector([a, c])
-            s.m_i[I] += N * M
-            s.f_i[I] += f_int + N * M * b
+            s.m_i[I] += m
+            s.f_i[I] += f
 
     @ti.func
     def _node_acceleration(self, I):
@@ -221,7 +262,8 @@ class Solver:
         s.mv_i[I] = ti.Vector.zero(float, 2)
 
     @ti.func
-    def _g2p_remap_point(self, p):
+    def _g2p_point(self, p):
+        """v_p += dt sum_i a_i Phi_ip (f_i holds a_i), then the optional damping."""
         s = self.state
         base, fx = self._cell(s.x_p[p])
         dv = ti.Vector.zero(float, 2)
@@ -235,9 +277,44 @@ class Solver:
             s.wd_p[p] += 0.5 * s.M_p[p] * (v.norm_sqr() - damped.norm_sqr())
             v = damped
         s.v_p[p] = v
+        return base, fx, v
+
+    @ti.func
+    def _g2p_remap_point(self, p):
+        s = self.state
+        base, fx, v = self._g2p_point(p)
         for a, c in ti.static(ti.ndrange(2, 2)):
             N, _ = weight_and_gradient(fx, a, c, self._inv_h)
             s.mv_i[base + ti.Vector([a, c])] += N * s.M_p[p] * v
+
+    # ----- gather path: points binned by cell, nodes gather from their four cells -----
+    @ti.func
+    def _cell_id(self, base):
+        return base[0] * (self._nodes[1] - 1) + base[1]
+
+    @ti.func
+    def _gather(self, I, step, scheme: ti.template(), remap: ti.template()):
+        """Sum over the points of the (up to) four cells around node I of their contribution:
+        (mass, force) for P2G or (momentum, 0) for the remap."""
+        s = self.state
+        m = 0.0
+        acc = ti.Vector.zero(float, 2)
+        b = self._body_force(step)
+        for da, dc in ti.static(ti.ndrange(2, 2)):
+            cell = I - ti.Vector([da, dc])  # node I is corner (da, dc) of this cell
+            if 0 <= cell[0] < self._nodes[0] - 1 and 0 <= cell[1] < self._nodes[1] - 1:
+                cid = self._cell_id(cell)
+                for k in range(self._cell_start[cid], self._cell_start[cid] + self._cell_count[cid]):
+                    p = self._order[k]
+                    fx = self._cell(s.x_p[p])[1]
+                    if ti.static(remap):
+                        N = weight_and_gradient(fx, da, dc, self._inv_h)[0]
+                        acc += N * s.M_p[p] * s.v_p[p]
+                    else:
+                        dm, df = self._p2g_contribution(p, fx, da, dc, b, scheme)
+                        m += dm
+                        acc += df
+        return m, acc
 
     @ti.func
     def _node_velocity(self, I):
@@ -354,6 +431,52 @@ class Solver:
     def _update_points(self, n_p: ti.i32, step: ti.i32, scheme: ti.template()):
         for p in range(n_p):
             self._update_point(p, step, scheme)
+
+    @ti.kernel
+    def _bin_points(self, n_p: ti.i32, n_c: ti.i32):
+        """Counting sort of the points by cell: count, exclusive scan, fill."""
+        for c in range(n_c):
+            self._cell_count[c] = 0
+        for p in range(n_p):
+            base, _ = self._cell(self.state.x_p[p])
+            cid = self._cell_id(base)
+            self._cell_p[p] = cid
+            self._slot_p[p] = ti.atomic_add(self._cell_count[cid], 1)
+        total = 0
+        ti.loop_config(serialize=True)
+        for c in range(n_c):
+            self._cell_start[c] = total
+            total += self._cell_count[c]
+        for p in range(n_p):
+            self._order[self._cell_start[self._cell_p[p]] + self._slot_p[p]] = p
+
+    @ti.kernel
+    def _p2g_gather(self, n_x: ti.i32, step: ti.i32, scheme: ti.template()):
+        s = self.state
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            I = ti.Vector([i, j])
+            m, f = self._gather(I, step, scheme, False)
+            s.m_i[I] = m
+            a = ti.Vector.zero(float, 2)
+            if m > 0.0:
+                a = f / m * s.free_i[I]
+            s.f_i[I] = a  # f_i holds a_i
+
+    @ti.kernel
+    def _g2p(self, n_p: ti.i32):
+        for p in range(n_p):
+            self._g2p_point(p)
+
+    @ti.kernel
+    def _remap_gather(self, n_x: ti.i32):
+        s = self.state
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            I = ti.Vector([i, j])
+            _, mv = self._gather(I, 0, self.scheme, True)
+            v = ti.Vector.zero(float, 2)
+            if s.m_i[I] > 0.0:
+                v = mv / s.m_i[I] * s.free_i[I]
+            s.v_i[I] = v
 
     @ti.kernel
     def _measure(self):

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from taichi_mpm import Scheme, build_solver, get_scenario
+from taichi_mpm.solver import KernelPath
 
 SCHEMES = list(Scheme)
 FREE = get_scenario("free-block").config  # no supports, no gravity, uniform velocity (1, -0.5)
@@ -21,10 +22,10 @@ def test_rigid_translation_stays_stress_free(scheme):
     np.testing.assert_allclose(snap.volume, FREE.cell_size ** 2 / 4, rtol=1e-12)
 
 
-@pytest.mark.parametrize("fused", [True, False], ids=["fused", "parallel"])
+@pytest.mark.parametrize("path", list(KernelPath), ids=lambda p: p.value)
 @pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
-def test_momentum_and_mass_conserved_without_supports_or_load(scheme, fused):
-    solver = build_solver(FREE, scheme, fused=fused)
+def test_momentum_and_mass_conserved_without_supports_or_load(scheme, path):
+    solver = build_solver(FREE, scheme, path=path)
     snap = solver.snapshot()
     rng = np.random.default_rng(4)
     v = rng.normal(size=snap.v.shape)  # a non-uniform velocity field: the body deforms
@@ -43,14 +44,17 @@ def test_momentum_and_mass_conserved_without_supports_or_load(scheme, fused):
 
 @pytest.mark.parametrize("scenario", ["cantilever-elastic", "cantilever-plastic"])
 @pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
-def test_fused_and_parallel_paths_agree(scenario, scheme):
+def test_kernel_paths_agree(scenario, scheme):
+    # the plastic run is taken past first yield (t = 0.3 s) so the return mapping is exercised
     cfg = get_scenario(scenario).config
-    fused = build_solver(cfg, scheme, fused=True)
-    parallel = build_solver(cfg, scheme, fused=False)
-    for s in (fused, parallel):
-        s.advance(600)
-    a, b = fused.snapshot(), parallel.snapshot()
-    # same arithmetic, different order of the atomic sums: round-off, relative to the stress scale
-    scale = np.abs(a.stress).max()
-    np.testing.assert_allclose(b.stress, a.stress, rtol=0, atol=1e-11 * scale)
-    np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-13)
+    solvers = {path: build_solver(cfg, scheme, path=path) for path in KernelPath}
+    for s in solvers.values():
+        s.advance(2400)
+    a = solvers[KernelPath.FUSED].snapshot()
+    for path in (KernelPath.SCATTER, KernelPath.GATHER):
+        b = solvers[path].snapshot()
+        # same arithmetic, different order of the nodal sums: round-off relative to the scale
+        scale = np.abs(a.stress).max()
+        np.testing.assert_allclose(b.stress, a.stress, rtol=0, atol=1e-10 * scale)
+        np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-10 * np.abs(a.v).max())

@@ -1,0 +1,389 @@
+"""taichi_mpm benchmark: one run measures everything, writes JSON, Markdown and a PNG.
+
+    python benchmarks/bench.py --out benchmarks/results          # full (about 10 minutes)
+    python benchmarks/bench.py --out /tmp/bench --quick          # a smoke run
+
+Measured, each in fresh worker processes (the thread count and the offline cache
+are per process):
+
+- the paper's problem (256 points, 1 s, 8000 steps): stepping time per scheme,
+  median of repeats, and the factor faster than real time;
+- throughput (point-updates per second: points x steps / stepping time) against
+  point count, 256 to 1M, for every scheme, on 1 and 2 CPU threads, for the
+  package's default kernels and for the straightforward atomic-add MUSL of
+  ``reference_musl.py`` measured in the same worker;
+- the single-thread memory bandwidth (a STREAM-like triad kernel) and the
+  resulting ceiling for the gather path's counted traffic per point-update;
+- whole-process startup (`taichi-mpm run cantilever-elastic --no-frames`) with a
+  cold and a warm offline cache, and `taichi-mpm compare cantilever-plastic
+  --schemes standard,selective --no-frames` warm;
+- PNG frames written per second for the paper's problem;
+- peak memory per point at 1M points;
+- the f32 error against f64 on the paper's problem.
+
+Timings are medians over repeats; spreads are given as min-max. The machine is shared
+and noisy: compare ratios measured in the same run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SCHEMES = ("standard", "selective", "selective-consistent")
+FULL_SIZES = (4, 8, 16, 32, 64, 128, 256)  # cells through the depth; N = 16 n^2 points
+QUICK_SIZES = (4, 16, 64)
+# bytes moved per point-update by the gather path, counted from the kernels' field accesses
+# (f64): binning 40, P2G gather 64, G2P 48, remap gather 40, point update 172, grid ~20
+GATHER_BYTES_PER_POINT_UPDATE = 384
+
+
+# ----------------------------------------------------------------------------- workers
+def _init(threads: int, precision: str = "f64"):
+    import taichi as ti
+
+    ti.init(arch=ti.cpu, default_fp=ti.f64 if precision == "f64" else ti.f32,
+            log_level=ti.WARN, cpu_max_num_threads=threads)
+    return ti
+
+
+def _timed_steps(step, sync, target_s: float, repeats: int) -> tuple[int, list[float]]:
+    """Choose a step count lasting about target_s, then time it ``repeats`` times."""
+    start = time.perf_counter()
+    step(2)
+    sync()
+    per = max((time.perf_counter() - start) / 2, 1e-7)
+    n = max(2, int(target_s / per))
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        step(n)
+        sync()
+        times.append(time.perf_counter() - start)
+    return n, times
+
+
+def worker_throughput(threads: int, cells: int, repeats: int, target_s: float) -> dict:
+    ti = _init(threads)
+    sys.path.insert(0, str(HERE))
+    from reference_musl import AtomicMUSL
+
+    from taichi_mpm import Config, Scheme, build_solver
+    from taichi_mpm.scenarios import grid_spec, seed_points
+
+    h = 0.5
+    cfg = Config(length=4 * cells * h, height=cells * h, yield_stress=4.0e3, t_end=1e9)
+    out = {"threads": threads, "cells_through_depth": cells, "results": []}
+    for label in SCHEMES:
+        scheme = Scheme.from_label(label)
+        solver = build_solver(cfg, scheme)
+        solver.compile()
+        n, times = _timed_steps(solver.advance, ti.sync, target_s, repeats)
+        npts = solver.state.n_points
+        grid = grid_spec(cfg)
+        pts = seed_points(cfg)
+        ref = AtomicMUSL(pts["x"] - grid.origin, pts["mass"], pts["volume"], *grid.shape, h,
+                         cfg.youngs_modulus, cfg.poisson_ratio, cfg.yield_stress, cfg.gravity,
+                         solver.dt, scheme.value.shear_strain_at_centre,
+                         scheme.value.shear_force_at_centre,
+                         clamp_column=round(-grid.origin[0] / h))
+
+        def ref_steps(k: int) -> None:
+            for _ in range(k):
+                ref.step()
+
+        n_ref, times_ref = _timed_steps(ref_steps, ti.sync, target_s, repeats)
+        out["results"].append({
+            "scheme": label, "n_points": npts, "kernel_path": solver.path.value,
+            "steps": n, "times_s": times, "updates_per_s": [npts * n / t for t in times],
+            "reference_steps": n_ref, "reference_times_s": times_ref,
+            "reference_updates_per_s": [npts * n_ref / t for t in times_ref]})
+    return out
+
+
+def worker_paper(threads: int, repeats: int, precision: str) -> dict:
+    ti = _init(threads, precision)
+    from taichi_mpm import Scheme, build_solver, get_scenario
+    from taichi_mpm.diagnostics import stress_extremes
+
+    out = {"precision": precision, "results": []}
+    for label in SCHEMES:
+        cfg = get_scenario("cantilever-plastic").config
+        times = []
+        for _ in range(repeats):
+            solver = build_solver(cfg, Scheme.from_label(label))
+            solver.compile()
+            start = time.perf_counter()
+            solver.advance(cfg.total_steps)
+            ti.sync()
+            times.append(time.perf_counter() - start)
+        snap = solver.snapshot()
+        out["results"].append({"scheme": label, "steps": cfg.total_steps, "simulated_s": cfg.t_end,
+                               "times_s": times, "tip_deflection": solver.measure().tip_deflection,
+                               "stress_extremes": stress_extremes(snap),
+                               "kernel_path": solver.path.value})
+    return out
+
+
+def worker_frames(n_frames: int) -> dict:
+    _init(1)
+    from taichi_mpm import Scheme, build_solver, get_scenario
+    from taichi_mpm.render import write_frames
+
+    cfg = get_scenario("cantilever-plastic").config
+    solver = build_solver(cfg, Scheme.SELECTIVE)
+    snaps = []
+    for _ in range(n_frames):
+        solver.advance(cfg.total_steps // n_frames)
+        snaps.append(solver.snapshot())
+    with tempfile.TemporaryDirectory() as tmp:
+        write_frames(snaps[:2], Path(tmp) / "warm", "warm-up", 0.25)  # fonts, caches
+        start = time.perf_counter()
+        written = write_frames(snaps, Path(tmp) / "frames", "selective, cantilever-plastic", 0.25)
+        elapsed = time.perf_counter() - start
+    return {"frames": len(written), "seconds": elapsed, "frames_per_s": len(written) / elapsed}
+
+
+def _rss_bytes() -> int:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def worker_memory(cells: int) -> dict:
+    ti = _init(1)
+    from taichi_mpm import Config, Scheme, build_solver
+
+    cfg = Config(length=4 * cells * 0.5, height=cells * 0.5, yield_stress=4.0e3, t_end=1e9)
+    before = _rss_bytes()
+    solver = build_solver(cfg, Scheme.STANDARD)
+    solver.advance(1)
+    ti.sync()
+    after = _rss_bytes()
+    return {"n_points": solver.state.n_points, "peak_rss_growth_bytes": after - before,
+            "bytes_per_point": (after - before) / solver.state.n_points}
+
+
+def worker_bandwidth(threads: int, repeats: int) -> dict:
+    ti = _init(threads)
+    n = 1 << 25  # 32 M doubles per array, 256 MiB each: far beyond the caches
+    a, b, c = (ti.field(ti.f64, n) for _ in range(3))
+
+    @ti.kernel
+    def fill():
+        for i in range(n):
+            a[i] = 1.0
+            b[i] = 2.0
+
+    @ti.kernel
+    def triad(s: ti.f64):
+        for i in range(n):
+            c[i] = a[i] + s * b[i]
+
+    fill()
+    triad(3.0)
+    ti.sync()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        triad(3.0)
+        ti.sync()
+        times.append(time.perf_counter() - start)
+    return {"threads": threads, "bytes_per_pass": 3 * 8 * n, "times_s": times,
+            "gb_per_s": [3 * 8 * n / t / 1e9 for t in times]}
+
+
+WORKERS = {"throughput": worker_throughput, "paper": worker_paper, "frames": worker_frames,
+           "memory": worker_memory, "bandwidth": worker_bandwidth}
+
+
+# ------------------------------------------------------------------------ orchestration
+def run_worker(task: str, **kwargs) -> dict:
+    """Run one worker in a fresh process and return its JSON."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", task,
+           "--kwargs", json.dumps(kwargs)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"worker {task} {kwargs} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def whole_process(argv: list[str], cache_dir: str, repeats: int) -> list[float]:
+    """Wall time of ``taichi-mpm argv`` as a fresh process, with the given offline cache."""
+    env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=cache_dir)
+    times = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "taichi_mpm", *argv, "--out", f"{tmp}/o", "-q"],
+                           env=env, check=True, capture_output=True)
+            times.append(time.perf_counter() - start)
+    return times
+
+
+def med(values: list[float]) -> float:
+    return statistics.median(values)
+
+
+def spread(values: list[float], fmt: str = "{:.3g}") -> str:
+    return f"{fmt.format(min(values))}-{fmt.format(max(values))}"
+
+
+def machine() -> dict:
+    import taichi as ti
+
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(), "python": platform.python_version(),
+            "taichi": ".".join(map(str, ti.__version__)), "arch": "cpu (x64 LLVM)"}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--out", type=Path, default=HERE / "results", help="output folder")
+    parser.add_argument("--quick", action="store_true", help="small sizes, few repeats")
+    parser.add_argument("--worker", help=argparse.SUPPRESS)
+    parser.add_argument("--kwargs", default="{}", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        print(json.dumps(WORKERS[args.worker](**json.loads(args.kwargs))))
+        return 0
+
+    quick = args.quick
+    repeats = 3 if quick else 5
+    sizes = QUICK_SIZES if quick else FULL_SIZES
+    args.out.mkdir(parents=True, exist_ok=True)
+    result: dict = {"machine": machine(), "quick": quick, "command": " ".join(sys.argv)}
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    log("paper problem (f64, f32) ...")
+    result["paper"] = run_worker("paper", threads=1, repeats=repeats, precision="f64")
+    result["paper_f32"] = run_worker("paper", threads=1, repeats=1, precision="f32")
+    log("throughput ...")
+    result["throughput"] = []
+    for threads in (1, 2):
+        for cells in sizes:
+            log(f"  threads={threads} N={16 * cells * cells}")
+            result["throughput"].append(run_worker("throughput", threads=threads, cells=cells,
+                                                   repeats=3, target_s=0.15 if quick else 0.4))
+    log("bandwidth ...")
+    result["bandwidth"] = [run_worker("bandwidth", threads=t, repeats=repeats) for t in (1, 2)]
+    log("startup ...")
+    run_args = ["run", "cantilever-elastic", "--no-frames"]
+    cmp_args = ["compare", "cantilever-plastic", "--schemes", "standard,selective", "--no-frames"]
+    cold = []
+    for _ in range(2 if quick else 3):
+        with tempfile.TemporaryDirectory() as cache:
+            cold += whole_process(run_args, cache, 1)
+    with tempfile.TemporaryDirectory() as cache:
+        whole_process(run_args + ["--scheme", "standard"], cache, 1)
+        whole_process(cmp_args, cache, 1)
+        warm = whole_process(run_args, cache, repeats)
+        warm_cmp = whole_process(cmp_args, cache, repeats)
+    result["startup"] = {"run_cold_s": cold, "run_warm_s": warm, "compare_plastic_warm_s": warm_cmp}
+    log("frames ...")
+    result["frames"] = run_worker("frames", n_frames=10 if quick else 30)
+    log("memory ...")
+    result["memory"] = run_worker("memory", cells=64 if quick else 256)
+
+    (args.out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
+    (args.out / "bench.md").write_text(markdown(result))
+    scaling_plot(result, args.out / "scaling.png")
+    print(markdown(result))
+    return 0
+
+
+def markdown(r: dict) -> str:
+    m = r["machine"]
+    lines = [f"# Benchmark results", "",
+             f"Machine: {m['processor']}, {m['cpus']} CPUs, {m['platform']}; Python {m['python']}, "
+             f"Taichi {m['taichi']}, {m['arch']}. Command: `{r['command']}`.", "",
+             "## The paper's problem (cantilever-plastic, 256 points, 8000 steps to t = 1 s, f64, 1 thread)", "",
+             "| scheme | kernel path | stepping time (s), median | spread | faster than real time |",
+             "|---|---|---|---|---|"]
+    for row in r["paper"]["results"]:
+        t = med(row["times_s"])
+        lines.append(f"| {row['scheme']} | {row['kernel_path']} | {t:.3f} | {spread(row['times_s'])} | "
+                     f"{row['simulated_s'] / t:.1f}x |")
+    lines += ["", "## f32 against f64 on the paper's problem", "",
+              "| scheme | tip f64 (m) | tip f32 (m) | rel. diff. | sxx max f64 (Pa) | sxx max f32 (Pa) | rel. diff. |",
+              "|---|---|---|---|---|---|---|"]
+    for a, b in zip(r["paper"]["results"], r["paper_f32"]["results"]):
+        s64, s32 = a["stress_extremes"]["sxx"][1], b["stress_extremes"]["sxx"][1]
+        lines.append(f"| {a['scheme']} | {a['tip_deflection']:.6g} | {b['tip_deflection']:.6g} | "
+                     f"{abs(b['tip_deflection'] / a['tip_deflection'] - 1):.2e} | {s64:.6g} | {s32:.6g} | "
+                     f"{abs(s32 / s64 - 1):.2e} |")
+    lines += ["", "## Throughput (million point-updates per second; median, spread over 3 repeats)", "",
+              "| threads | points | scheme | path | package | spread | atomic-add reference | spread | ratio |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for block in r["throughput"]:
+        for row in block["results"]:
+            u = [v / 1e6 for v in row["updates_per_s"]]
+            ru = [v / 1e6 for v in row["reference_updates_per_s"]]
+            lines.append(f"| {block['threads']} | {row['n_points']} | {row['scheme']} | {row['kernel_path']} | "
+                         f"{med(u):.2f} | {spread(u)} | {med(ru):.2f} | {spread(ru)} | {med(u) / med(ru):.2f} |")
+    bw = {b["threads"]: b for b in r["bandwidth"]}
+    bw1 = med(bw[1]["gb_per_s"])
+    lines += ["", "## Memory bandwidth and the ceiling it sets", "",
+              f"Triad kernel (3 x 256 MiB, f64): {bw1:.2f} GB/s on 1 thread "
+              f"(spread {spread(bw[1]['gb_per_s'])}), {med(bw[2]['gb_per_s']):.2f} GB/s on 2 "
+              f"(spread {spread(bw[2]['gb_per_s'])}).",
+              f"The gather path moves about {GATHER_BYTES_PER_POINT_UPDATE} bytes per point-update "
+              f"(counted from its field accesses), so the single-thread ceiling is about "
+              f"{bw1 * 1e9 / GATHER_BYTES_PER_POINT_UPDATE / 1e6:.1f} million point-updates per second."]
+    s = r["startup"]
+    lines += ["", "## Startup and whole-process times (s; median, spread)", "",
+              "| what | median | spread |", "|---|---|---|",
+              f"| `taichi-mpm run cantilever-elastic --no-frames`, cold cache | {med(s['run_cold_s']):.2f} | {spread(s['run_cold_s'])} |",
+              f"| same, warm cache | {med(s['run_warm_s']):.2f} | {spread(s['run_warm_s'])} |",
+              f"| `taichi-mpm compare cantilever-plastic --schemes standard,selective --no-frames`, warm | "
+              f"{med(s['compare_plastic_warm_s']):.2f} | {spread(s['compare_plastic_warm_s'])} |"]
+    f = r["frames"]
+    mem = r["memory"]
+    lines += ["", "## Frames and memory", "",
+              f"PNG frames (paper problem, 3 fields): {f['frames']} in {f['seconds']:.2f} s = "
+              f"{f['frames_per_s']:.1f} frames per second.",
+              f"Peak memory growth building and stepping {mem['n_points']} points: "
+              f"{mem['peak_rss_growth_bytes'] / 2**20:.0f} MiB = {mem['bytes_per_point']:.0f} bytes per point.", ""]
+    return "\n".join(lines)
+
+
+def scaling_plot(r: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained", dpi=110)
+    styles = {"standard": "-", "selective": "--", "selective-consistent": ":"}
+    for threads, colour, ref_colour in ((1, "tab:blue", "tab:gray"), (2, "tab:orange", "tab:brown")):
+        for scheme in SCHEMES:
+            rows = [row for b in r["throughput"] if b["threads"] == threads
+                    for row in b["results"] if row["scheme"] == scheme]
+            n = [row["n_points"] for row in rows]
+            ax.semilogx(n, [med(row["updates_per_s"]) / 1e6 for row in rows], styles[scheme], marker="o",
+                        color=colour, label=f"taichi_mpm, {scheme}, {threads} thread(s)")
+            if scheme == "standard":
+                ax.semilogx(n, [med(row["reference_updates_per_s"]) / 1e6 for row in rows], "-.",
+                            marker="s", color=ref_colour, label=f"atomic-add reference, {threads} thread(s)")
+    ax.set_xlabel("material points")
+    ax.set_ylabel("million point-updates per second")
+    ax.set_title(f"MUSL throughput, plastic cantilever, f64, Taichi {r['machine']['taichi']} CPU", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
