@@ -24,7 +24,6 @@ are per process):
 Timings are medians over repeats; spreads are given as min-max. The machine is shared
 and noisy: compare ratios measured in the same run.
 """
-from __future__ import annotations
 
 import argparse
 import json

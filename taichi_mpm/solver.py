@@ -32,9 +32,10 @@ kernel paths (:class:`KernelPath`) call them:
   serial loops (the launch cost of a parallel loop, ~0.1 ms, would dominate);
 - ``SCATTER``: one parallel kernel per phase, points scatter to nodes with atomic adds
   (the straightforward MPM; the right choice on a GPU);
-- ``GATHER``: large problems on the CPU bin the points by cell every step (a counting
-  sort with a cell-to-point index) and let every node gather from the points of its four
-  cells, so the transfers to the grid need no floating-point atomics.
+- ``COLOURED``: large problems on the CPU bin the points by cell every step (a counting
+  sort with a cell-to-point index) and transfer to the grid cell by cell in four colours
+  (cells two apart share no node), so the transfers need no floating-point atomics and
+  every point is visited once per transfer.
 """
 
 import enum
@@ -60,15 +61,15 @@ class KernelPath(enum.Enum):
 
     FUSED = "fused"
     SCATTER = "scatter"
-    GATHER = "gather"
+    COLOURED = "coloured"
 
 
 def default_path(n_points: int) -> KernelPath:
-    """FUSED for small CPU problems, GATHER for large ones, SCATTER on a GPU."""
+    """FUSED for small CPU problems, COLOURED for large ones, SCATTER on a GPU."""
     on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
     if not on_cpu:
         return KernelPath.SCATTER
-    return KernelPath.FUSED if n_points <= FUSED_MAX_POINTS else KernelPath.GATHER
+    return KernelPath.FUSED if n_points <= FUSED_MAX_POINTS else KernelPath.COLOURED
 MAX_STEPS_PER_LAUNCH = 1 << 20
 
 BAD_NONFINITE = 1
@@ -108,9 +109,10 @@ class Solver:
         self.path = default_path(state.n_points) if path is None else path
         nx, ny = state.grid.shape
         self._n_cells = (nx - 1) * (ny - 1)
-        if self.path is KernelPath.GATHER:
+        self._bin_in_update = self.path is KernelPath.COLOURED
+        if self._bin_in_update:
             self._cell_count = ti.field(ti.i32, self._n_cells)  # points per cell
-            self._cell_start = ti.field(ti.i32, self._n_cells)  # first slot of each cell
+            self._cell_start = ti.field(ti.i32, self._n_cells + 1)  # first slot of each cell
             self._cell_p = ti.field(ti.i32, state.n_points)  # cell of each point
             self._slot_p = ti.field(ti.i32, state.n_points)  # rank of the point in its cell
             self._order = ti.field(ti.i32, state.n_points)  # point indices sorted by cell
@@ -139,6 +141,8 @@ class Solver:
             if self.path is KernelPath.FUSED:
                 self._advance_fused(n, self.step_count, self.scheme)
             else:
+                if self.path is KernelPath.COLOURED:
+                    self._count_points(self.state.n_points, self._n_cells)
                 for k in range(n):
                     self._step_parallel(self.step_count + k)
             self.step_count += n
@@ -147,11 +151,11 @@ class Solver:
     def _step_parallel(self, step: int, n_points: int | None = None, n_rows: int | None = None) -> None:
         n_p = self.state.n_points if n_points is None else n_points
         n_x = self._nodes[0] if n_rows is None else n_rows
-        if self.path is KernelPath.GATHER:
-            self._bin_points(n_p, 0 if n_points == 0 else self._n_cells)
-            self._p2g_gather(n_x, step, self.scheme)
+        if self.path is KernelPath.COLOURED:
+            self._sort_points(n_p, 0 if n_points == 0 else self._n_cells)
+            self._p2g_coloured(n_x, step, self.scheme)
             self._g2p(n_p)
-            self._remap_gather(n_x)
+            self._remap_coloured(n_x)
         else:
             self._clear_grid(n_x)
             self._p2g(n_p, step, self.scheme)
@@ -165,6 +169,8 @@ class Solver:
         if self.path is KernelPath.FUSED:
             self._advance_fused(0, self.step_count, self.scheme)
         else:
+            if self.path is KernelPath.COLOURED:
+                self._count_points(0, 0)
             self._step_parallel(self.step_count, 0, 0)
         self._measure()
         ti.sync()
@@ -287,34 +293,43 @@ class Solver:
             N, _ = weight_and_gradient(fx, a, c, self._inv_h)
             s.mv_i[base + ti.Vector([a, c])] += N * s.M_p[p] * v
 
-    # ----- gather path: points binned by cell, nodes gather from their four cells -----
+    # ----- coloured path: points binned by cell, cells of one colour share no node -----
     @ti.func
     def _cell_id(self, base):
         return base[0] * (self._nodes[1] - 1) + base[1]
 
     @ti.func
-    def _gather(self, I, step, scheme: ti.template(), remap: ti.template()):
-        """Sum over the points of the (up to) four cells around node I of their contribution:
-        (mass, force) for P2G or (momentum, 0) for the remap."""
+    def _cell_transfer(self, cx, cy, step, scheme: ti.template(), remap: ti.template()):
+        """Add the contributions of the points of cell (cx, cy) to its four nodes: mass and
+        force for P2G, momentum for the remap. Plain (non-atomic) adds: within one colour no
+        other cell touches these nodes."""
         s = self.state
-        m = 0.0
-        acc = ti.Vector.zero(float, 2)
+        m = ti.Vector.zero(float, 4)
+        acc = ti.Matrix.zero(float, 4, 2)
         b = self._body_force(step)
-        for da, dc in ti.static(ti.ndrange(2, 2)):
-            cell = I - ti.Vector([da, dc])  # node I is corner (da, dc) of this cell
-            if 0 <= cell[0] < self._nodes[0] - 1 and 0 <= cell[1] < self._nodes[1] - 1:
-                cid = self._cell_id(cell)
-                for k in range(self._cell_start[cid], self._cell_start[cid] + self._cell_count[cid]):
-                    p = self._order[k]
-                    fx = self._cell(s.x_p[p])[1]
-                    if ti.static(remap):
-                        N = weight_and_gradient(fx, da, dc, self._inv_h)[0]
-                        acc += N * s.M_p[p] * s.v_p[p]
-                    else:
-                        dm, df = self._p2g_contribution(p, fx, da, dc, b, scheme)
-                        m += dm
-                        acc += df
-        return m, acc
+        cid = cx * (self._nodes[1] - 1) + cy
+        for k in range(self._cell_start[cid], self._cell_start[cid + 1]):
+            p = self._order[k]
+            fx = self._cell(s.x_p[p])[1]
+            for a, c in ti.static(ti.ndrange(2, 2)):
+                if ti.static(remap):
+                    N = weight_and_gradient(fx, a, c, self._inv_h)[0]
+                    mv = N * s.M_p[p] * s.v_p[p]
+                    acc[2 * a + c, 0] += mv[0]
+                    acc[2 * a + c, 1] += mv[1]
+                else:
+                    dm, df = self._p2g_contribution(p, fx, a, c, b, scheme)
+                    m[2 * a + c] += dm
+                    acc[2 * a + c, 0] += df[0]
+                    acc[2 * a + c, 1] += df[1]
+        for a, c in ti.static(ti.ndrange(2, 2)):
+            I = ti.Vector([cx + a, cy + c])
+            row = ti.Vector([acc[2 * a + c, 0], acc[2 * a + c, 1]])
+            if ti.static(remap):
+                s.mv_i[I] = s.mv_i[I] + row
+            else:
+                s.m_i[I] = s.m_i[I] + m[2 * a + c]
+                s.f_i[I] = s.f_i[I] + row
 
     @ti.func
     def _node_velocity(self, I):
@@ -357,12 +372,14 @@ class Solver:
         new = self._return_map(trial)
         V = s.V_p[p]
         if ti.static(self._plastic):
-            # dissipation V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
-            d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
-                                                  self.config.poisson_ratio))
-            s.diss_p[p] += d
-            s.epsp_p[p] += d / (V * self._sigma_0)
-            s.yield_p[p] = 1 if mises(trial) > self._sigma_0 else 0
+            yielded = (new - trial).norm_sqr() > 0.0
+            s.yield_p[p] = 1 if yielded else 0
+            if yielded:  # an elastic step dissipates nothing (skip its round-off and writes)
+                # V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
+                d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
+                                                      self.config.poisson_ratio))
+                s.diss_p[p] += d
+                s.epsp_p[p] += d / (V * self._sigma_0)
         s.sigma_p[p] = new
         s.wg_p[p] += s.M_p[p] * self._body_force(step).dot(dx)
         x = s.x_p[p] + dx
@@ -379,6 +396,8 @@ class Solver:
         if reason != 0:
             ti.atomic_min(s.first_bad_step[None], step)
             ti.atomic_or(s.bad_reason[None], reason)
+        if ti.static(self._bin_in_update):
+            self._count_point(p, x)  # bin for the next step while x is at hand
 
     # ----- kernels: fused small-problem path -----
     @ti.kernel
@@ -432,35 +451,47 @@ class Solver:
         for p in range(n_p):
             self._update_point(p, step, scheme)
 
+    @ti.func
+    def _count_point(self, p, x):
+        """Record the cell of point p at x and its rank among the cell's points."""
+        base, _ = self._cell(x)
+        cid = self._cell_id(base)
+        self._cell_p[p] = cid
+        self._slot_p[p] = ti.atomic_add(self._cell_count[cid], 1)
+
     @ti.kernel
-    def _bin_points(self, n_p: ti.i32, n_c: ti.i32):
-        """Counting sort of the points by cell: count, exclusive scan, fill."""
+    def _count_points(self, n_p: ti.i32, n_c: ti.i32):
+        """Bin every point by cell from scratch (the update keeps the bins afterwards)."""
         for c in range(n_c):
             self._cell_count[c] = 0
         for p in range(n_p):
-            base, _ = self._cell(self.state.x_p[p])
-            cid = self._cell_id(base)
-            self._cell_p[p] = cid
-            self._slot_p[p] = ti.atomic_add(self._cell_count[cid], 1)
+            self._count_point(p, self.state.x_p[p])
+
+    @ti.kernel
+    def _sort_points(self, n_p: ti.i32, n_c: ti.i32):
+        """Counting sort from the bins: exclusive scan of the counts, fill the cell-to-point
+        index, clear the counts for the update to refill."""
         total = 0
         ti.loop_config(serialize=True)
         for c in range(n_c):
             self._cell_start[c] = total
             total += self._cell_count[c]
+        self._cell_start[n_c] = total
         for p in range(n_p):
             self._order[self._cell_start[self._cell_p[p]] + self._slot_p[p]] = p
+        for c in range(n_c):
+            self._cell_count[c] = 0
 
     @ti.kernel
-    def _p2g_gather(self, n_x: ti.i32, step: ti.i32, scheme: ti.template()):
-        s = self.state
+    def _p2g_coloured(self, n_x: ti.i32, step: ti.i32, scheme: ti.template()):
+        ncx, ncy = ti.static(self._nodes[0] - 1, self._nodes[1] - 1)
         for i, j in ti.ndrange(n_x, self._nodes[1]):
-            I = ti.Vector([i, j])
-            m, f = self._gather(I, step, scheme, False)
-            s.m_i[I] = m
-            a = ti.Vector.zero(float, 2)
-            if m > 0.0:
-                a = f / m * s.free_i[I]
-            s.f_i[I] = a  # f_i holds a_i
+            self._clear_node(ti.Vector([i, j]))
+        for ox, oy in ti.static(ti.ndrange(2, 2)):
+            for i, j in ti.ndrange((ti.min(n_x, ncx) - ox + 1) // 2, (ncy - oy + 1) // 2):
+                self._cell_transfer(2 * i + ox, 2 * j + oy, step, scheme, False)
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            self._node_acceleration(ti.Vector([i, j]))
 
     @ti.kernel
     def _g2p(self, n_p: ti.i32):
@@ -468,15 +499,13 @@ class Solver:
             self._g2p_point(p)
 
     @ti.kernel
-    def _remap_gather(self, n_x: ti.i32):
-        s = self.state
+    def _remap_coloured(self, n_x: ti.i32):
+        ncx, ncy = ti.static(self._nodes[0] - 1, self._nodes[1] - 1)
+        for ox, oy in ti.static(ti.ndrange(2, 2)):
+            for i, j in ti.ndrange((ti.min(n_x, ncx) - ox + 1) // 2, (ncy - oy + 1) // 2):
+                self._cell_transfer(2 * i + ox, 2 * j + oy, 0, self.scheme, True)
         for i, j in ti.ndrange(n_x, self._nodes[1]):
-            I = ti.Vector([i, j])
-            _, mv = self._gather(I, 0, self.scheme, True)
-            v = ti.Vector.zero(float, 2)
-            if s.m_i[I] > 0.0:
-                v = mv / s.m_i[I] * s.free_i[I]
-            s.v_i[I] = v
+            self._node_velocity(ti.Vector([i, j]))
 
     @ti.kernel
     def _measure(self):

@@ -51,7 +51,7 @@ def test_kernel_paths_agree(scenario, scheme):
     for s in solvers.values():
         s.advance(2400)
     a = solvers[KernelPath.FUSED].snapshot()
-    for path in (KernelPath.SCATTER, KernelPath.GATHER):
+    for path in (KernelPath.SCATTER, KernelPath.COLOURED):
         b = solvers[path].snapshot()
         # same arithmetic, different order of the nodal sums: round-off relative to the scale
         scale = np.abs(a.stress).max()
