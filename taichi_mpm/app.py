@@ -128,7 +128,6 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     """
     from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
     from .progress import Progress
-    from .render import write_frames  # matplotlib only when a run writes files
 
     folder = Path(folder)
     start = time.perf_counter()
@@ -199,6 +198,8 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     write_points(folder / "points_final.npz", final)
     n_frames = 0
     if frames:
+        from .render import write_frames  # matplotlib is imported only when drawing
+
         title = f"{scheme.label}, {scenario}"
         spacing = config.cell_size / config.points_per_cell
         n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))

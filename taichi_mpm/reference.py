@@ -21,7 +21,7 @@ x = 0 (METHOD.md section 6).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import lru_cache
 
 import numpy as np
 
@@ -98,7 +98,7 @@ class Cantilever:
         return beta ** 2 * np.sqrt(self.youngs_modulus * self.inertia /
                                    (self.density * self.area * self.length ** 4))
 
-    @cached_property
+    @property
     def _modes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(omega_n, tip participation, static modal load factor) of the beam model."""
         return _timoshenko_modes(self, BEAM_ELEMENTS)
@@ -125,6 +125,7 @@ def ramp_response(omega: np.ndarray, t: np.ndarray, ramp_time: float) -> np.ndar
     return np.where(t <= ramp_time, during, after)
 
 
+@lru_cache(maxsize=16)  # the beam is frozen (hashable); one eigensolution per beam
 def _timoshenko_modes(beam: Cantilever, n_el: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     E, G, A, I = beam.youngs_modulus, beam.shear_modulus, beam.area, beam.inertia
     le = beam.length / n_el

@@ -62,7 +62,7 @@ def rasterise(x: np.ndarray, values: np.ndarray, view: View) -> np.ndarray:
     nx = int(np.ceil((view.xmax - view.xmin) / pix))
     ny = int(np.ceil((view.ymax - view.ymin) / pix))
     image = np.full((ny, nx), np.nan)
-    k = max(1, int(np.ceil(view.spacing / pix - 1e-9)))  # overlap rather than gap
+    k = int(np.ceil(view.spacing / pix - 1e-9)) + 1  # one pixel of overlap: no gaps from rounding
     offsets = np.arange(k)
     i0 = np.floor((x[:, 0] - 0.5 * view.spacing - view.xmin) / pix).astype(int)
     j0 = np.floor((x[:, 1] - 0.5 * view.spacing - view.ymin) / pix).astype(int)
@@ -97,7 +97,13 @@ def _range_text(values: np.ndarray) -> str:
 
 
 class FrameWriter:
-    """A PNG sequence of one stress field for one run, with a fixed colour range."""
+    """A PNG sequence of one stress field for one run, with a fixed colour range.
+
+    The figure (axes, ticks, labels, colour bar) is laid out and drawn once; each frame
+    restores that background and redraws only the image and the title (blitting), then
+    encodes the canvas with Pillow (matplotlib's own PNG dependency) at a fast
+    compression level.
+    """
 
     def __init__(self, field: str, title: str, view: View, clim: tuple[float, float]) -> None:
         self.field, self.title, self.view = field, title, view
@@ -105,27 +111,37 @@ class FrameWriter:
         aspect = (view.ymax - view.ymin) / (view.xmax - view.xmin)
         self.fig, self.ax = plt.subplots(figsize=(width, max(2.4, width * aspect + 1.2)),
                                          layout="constrained", dpi=DPI)
-        cmap = _colour_map(field)
         blank = np.full((2, 2), np.nan)
-        self.image = self.ax.imshow(blank, origin="lower", cmap=cmap, vmin=clim[0], vmax=clim[1],
-                                    extent=(view.xmin, view.xmax, view.ymin, view.ymax),
-                                    interpolation="nearest")
+        self.image = self.ax.imshow(blank, origin="lower", cmap=_colour_map(field), vmin=clim[0],
+                                    vmax=clim[1], extent=(view.xmin, view.xmax, view.ymin, view.ymax),
+                                    interpolation="nearest", animated=True)
         _style_axes(self.ax, view)
-        self.fig.colorbar(self.image, ax=self.ax, label=f"{FIELD_LABELS[field]} (Pa)",
-                          shrink=0.9)
+        self.fig.colorbar(self.image, ax=self.ax, label=f"{FIELD_LABELS[field]} (Pa)", shrink=0.9)
+        self.heading = self.ax.set_title("t\nmin max", fontsize=10, animated=True)  # reserve room
+        self.fig.canvas.draw()
+        self.fig.set_layout_engine("none")  # freeze the layout found above
+        self.background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
 
     def write(self, snapshot: Snapshot, path: Path) -> None:
         """Render ``snapshot`` into ``path`` (atomically)."""
+        from PIL import Image
+
         values = stress_field(snapshot, self.field)
         image = rasterise(snapshot.x, values, self.view)
+        canvas = self.fig.canvas
+        canvas.restore_region(self.background)
         self.image.set_data(image)
         self.image.set_extent((self.view.xmin, self.view.xmin + image.shape[1] * self.view.pixel,
                                self.view.ymin, self.view.ymin + image.shape[0] * self.view.pixel))
-        _style_axes(self.ax, self.view)
-        self.ax.set_title(f"{FIELD_LABELS[self.field]} - {self.title}, t = {snapshot.t:.3f} s\n"
-                          f"{_range_text(values)}", fontsize=10)
+        self.heading.set_text(f"{FIELD_LABELS[self.field]} - {self.title}, t = {snapshot.t:.3f} s\n"
+                              f"{_range_text(values)}")
+        self.ax.draw_artist(self.image)
+        for spine in self.ax.spines.values():
+            self.ax.draw_artist(spine)
+        self.ax.draw_artist(self.heading)
+        rgba = np.asarray(canvas.buffer_rgba())
         buf = io.BytesIO()
-        self.fig.savefig(buf, format="png")
+        Image.fromarray(rgba[..., :3]).save(buf, format="png", compress_level=1)
         atomic_write(path, lambda f: f.write(buf.getvalue()))
 
     def close(self) -> None:

@@ -100,12 +100,33 @@ class State:
             field.from_numpy(getattr(snap, name))
         self.yield_p.from_numpy(snap.yielding.astype(np.int32))
 
+    # columns of the packed copy: one kernel and one transfer per snapshot, not one per field
+    _COLUMNS = (("x0", 2), ("x", 2), ("v", 2), ("stress", 4), ("mass", 1), ("volume", 1),
+                ("plastic_strain", 1), ("plastic_dissipation", 1), ("gravity_work", 1),
+                ("damping_dissipation", 1), ("yielding", 1))
+
     def snapshot(self, t: float, step: int) -> Snapshot:
         """Copy the point state to numpy."""
-        return Snapshot(t=t, step=step, x0=self.x0_p.to_numpy(), x=self.x_p.to_numpy(),
-                        v=self.v_p.to_numpy(), stress=self.sigma_p.to_numpy(),
-                        mass=self.M_p.to_numpy(), volume=self.V_p.to_numpy(),
-                        plastic_strain=self.epsp_p.to_numpy(),
-                        plastic_dissipation=self.diss_p.to_numpy(),
-                        gravity_work=self.wg_p.to_numpy(),
-                        damping_dissipation=self.wd_p.to_numpy(), yielding=self.yield_p.to_numpy())
+        if not hasattr(self, "_packed"):
+            self._packed = ti.field(float, (self.n_points, sum(w for _, w in self._COLUMNS)))
+        self._pack()
+        data = self._packed.to_numpy()
+        out: dict[str, np.ndarray] = {}
+        col = 0
+        for name, width in self._COLUMNS:
+            block = data[:, col:col + width]
+            out[name] = block[:, 0].copy() if width == 1 else block.copy()
+            col += width
+        out["yielding"] = out["yielding"].astype(np.int32)
+        return Snapshot(t=t, step=step, **out)
+
+    @ti.kernel
+    def _pack(self):
+        for p in range(self.n_points):
+            row = ti.Vector([self.x0_p[p][0], self.x0_p[p][1], self.x_p[p][0], self.x_p[p][1],
+                             self.v_p[p][0], self.v_p[p][1], self.sigma_p[p][0], self.sigma_p[p][1],
+                             self.sigma_p[p][2], self.sigma_p[p][3], self.M_p[p], self.V_p[p],
+                             self.epsp_p[p], self.diss_p[p], self.wg_p[p], self.wd_p[p],
+                             ti.cast(self.yield_p[p], float)])
+            for k in ti.static(range(17)):
+                self._packed[p, k] = row[k]
