@@ -118,13 +118,14 @@ def git_commit() -> str | None:
 
 def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
              frames: bool = True, checkpoint_every: float = 0.0, resume: bool = False,
-             progress: bool = False) -> RunResult:
+             progress: bool = False, live_field: str | None = None) -> RunResult:
     """Run one scheme on one configuration and write the output contract into ``folder``.
 
     The folder must exist (see :func:`prepare_folder`). ``checkpoint_every`` (s of simulated
     time, 0 = never) writes ``checkpoint.npz``; ``resume`` continues from the one in
     ``folder``. SIGINT/SIGTERM stop the run at the end of the current output interval with
-    a checkpoint and ``"status": "interrupted"``.
+    a checkpoint and ``"status": "interrupted"``. ``live_field`` (sxx, sxy or mises) shows
+    the run in a window as it computes.
     """
     from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
     from .progress import Progress
@@ -167,6 +168,14 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     interrupted = None
     wall = wall_before
     bar = Progress(f"{scenario}/{scheme.label}", config.t_end, enabled=progress)
+    live = None
+    if live_field is not None:
+        from .live import LiveView
+
+        margin = config.grid_margin
+        live = LiveView(f"taichi-mpm: {scenario}, {scheme.label}", live_field,
+                        (-margin, config.length + margin, -margin, config.height + margin),
+                        config.cell_size / config.points_per_cell)
     next_checkpoint = (records[-1].t if records else 0.0) + checkpoint_every
 
     def checkpoint() -> None:
@@ -186,6 +195,8 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
             records.append(dataclasses.replace(record, snapshot=None))
             write_history(folder / "history.csv", records)
             bar.update(record.t, record.step)
+            if live is not None:
+                live.update(record.snapshot)
             if checkpoint_every > 0 and record.t >= next_checkpoint - 1e-9 * config.t_end:
                 checkpoint()
                 next_checkpoint += checkpoint_every
@@ -194,6 +205,8 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
                 checkpoint()
                 break
     bar.close()
+    if live is not None:
+        live.close()
     final = last_good
     write_points(folder / "points_final.npz", final)
     n_frames = 0

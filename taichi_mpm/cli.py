@@ -143,6 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="integration scheme: " + ", ".join(s.label for s in Scheme))
     p_run.add_argument("--checkpoint-every", type=float, default=0.0, metavar="T",
                        help="write checkpoint.npz every T seconds of simulated time (0 = never)")
+    p_run.add_argument("--gui", nargs="?", const="sxy", default=None, choices=("sxx", "sxy", "mises"),
+                       help="show the run live in a window, coloured by this field (needs a display)")
     p_cmp = sub.add_parser("compare", formatter_class=fmt,
                            help="run several schemes on a scenario and draw them side by side")
     _add_run_options(p_cmp)
@@ -247,6 +249,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             if len(schemes) != 1:
                 raise CliError(f"--scheme '{args.scheme}' must name exactly one scheme")
             _check_checkpoint_every(args.checkpoint_every)
+            if args.gui is not None:
+                from .live import display_available
+
+                if not display_available():
+                    raise CliError("--gui needs a display (DISPLAY is not set); run without --gui "
+                                   "for headless PNG frames")
         else:
             schemes = parse_schemes(args.schemes)
         prepare_folder(args.out, args.overwrite)
@@ -258,7 +266,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     progress = not args.quiet
     if args.command == "run":
         result = run_case(config, schemes[0], label, args.out, frames=not args.no_frames,
-                          checkpoint_every=args.checkpoint_every, progress=progress)
+                          checkpoint_every=args.checkpoint_every, progress=progress,
+                          live_field=args.gui)
         results = {schemes[0].label: result}
     else:
         results = compare_schemes(config, schemes, label, args.out, frames=not args.no_frames,

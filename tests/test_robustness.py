@@ -270,3 +270,23 @@ def test_overwrite_replaces_an_existing_folder(tmp_path):
     assert main(["run", "cantilever-elastic", "--set", "t_end=0.05", "--no-frames", "--out",
                  str(out), "--overwrite", "-q"]) == 0
     assert not (out / "old.txt").exists() and (out / "summary.json").exists()
+
+
+def test_gui_without_a_display_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = tmp_path / "never"
+    assert main(["run", "cantilever-elastic", "--gui", "--out", str(out)]) == 2
+    _assert_one_line(capsys, "--gui needs a display")
+    assert not out.exists()
+
+
+def test_live_view_colours_match_the_colour_map():
+    from matplotlib import colormaps
+
+    from taichi_mpm.live import pack_colours
+
+    packed = pack_colours(np.array([-1.0, 0.0, 1.0]), -1.0, 1.0, "RdBu_r")
+    for value, colour in zip((0.0, 0.5, 1.0), packed):
+        r, g, b = (np.round(np.array(colormaps["RdBu_r"](value)[:3]) * 255)).astype(int)
+        assert colour == (r << 16) | (g << 8) | b
