@@ -40,9 +40,10 @@ HERE = Path(__file__).resolve().parent
 SCHEMES = ("standard", "selective", "selective-consistent")
 FULL_SIZES = (4, 8, 16, 32, 64, 128, 256)  # cells through the depth; N = 16 n^2 points
 QUICK_SIZES = (4, 16, 64)
-# bytes moved per point-update by the gather path, counted from the kernels' field accesses
-# (f64): binning 40, P2G gather 64, G2P 48, remap gather 40, point update 172, grid ~20
-GATHER_BYTES_PER_POINT_UPDATE = 384
+# bytes moved per point-update by one MUSL step if every point field is streamed once per
+# phase, counted from the kernels' field accesses (f64): P2G 64, G2P 48, remap 40, point
+# update 172, binning 20, grid ~20
+MUSL_BYTES_PER_POINT_UPDATE = 364
 
 
 # ----------------------------------------------------------------------------- workers
@@ -77,16 +78,23 @@ def worker_throughput(threads: int, cells: int, repeats: int, target_s: float) -
 
     from taichi_mpm import Config, Scheme, build_solver
     from taichi_mpm.scenarios import grid_spec, seed_points
+    from taichi_mpm.solver import KernelPath, default_path
 
     h = 0.5
     cfg = Config(length=4 * cells * h, height=cells * h, yield_stress=4.0e3, t_end=1e9)
     out = {"threads": threads, "cells_through_depth": cells, "results": []}
     for label in SCHEMES:
         scheme = Scheme.from_label(label)
-        solver = build_solver(cfg, scheme)
-        solver.compile()
-        n, times = _timed_steps(solver.advance, ti.sync, target_s, repeats)
-        npts = solver.state.n_points
+        paths = {}
+        for path in KernelPath:
+            if path is KernelPath.SCATTER or (path is KernelPath.COLOURED and cells < 16):
+                continue  # scatter is the reference below; coloured needs many cells
+            solver = build_solver(cfg, scheme, path=path)
+            solver.compile()
+            n, times = _timed_steps(solver.advance, ti.sync, target_s, repeats)
+            npts = solver.state.n_points
+            paths[path.value] = {"steps": n, "times_s": times,
+                                 "updates_per_s": [npts * n / t for t in times]}
         grid = grid_spec(cfg)
         pts = seed_points(cfg)
         ref = AtomicMUSL(pts["x"] - grid.origin, pts["mass"], pts["volume"], *grid.shape, h,
@@ -100,9 +108,10 @@ def worker_throughput(threads: int, cells: int, repeats: int, target_s: float) -
                 ref.step()
 
         n_ref, times_ref = _timed_steps(ref_steps, ti.sync, target_s, repeats)
+        default = default_path(npts).value
         out["results"].append({
-            "scheme": label, "n_points": npts, "kernel_path": solver.path.value,
-            "steps": n, "times_s": times, "updates_per_s": [npts * n / t for t in times],
+            "scheme": label, "n_points": npts, "default_path": default, "paths": paths,
+            "updates_per_s": paths[default]["updates_per_s"],
             "reference_steps": n_ref, "reference_times_s": times_ref,
             "reference_updates_per_s": [npts * n_ref / t for t in times_ref]})
     return out
@@ -323,23 +332,33 @@ def markdown(r: dict) -> str:
                      f"{abs(b['tip_deflection'] / a['tip_deflection'] - 1):.2e} | {s64:.6g} | {s32:.6g} | "
                      f"{abs(s32 / s64 - 1):.2e} |")
     lines += ["", "## Throughput (million point-updates per second; median, spread over 3 repeats)", "",
-              "| threads | points | scheme | path | package | spread | atomic-add reference | spread | ratio |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "`fused`: serial multi-step kernel; `coloured`: parallel, binned by cell, four colours, "
+              "no float atomics; reference: the atomic-add MUSL of `reference_musl.py`, same worker. "
+              "Ratio: the package's default path over the reference.", "",
+              "| threads | points | scheme | fused | spread | coloured | spread | atomic-add reference | spread | default path | ratio |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for block in r["throughput"]:
         for row in block["results"]:
-            u = [v / 1e6 for v in row["updates_per_s"]]
+            cells = []
+            for path in ("fused", "coloured"):
+                if path in row["paths"]:
+                    u = [v / 1e6 for v in row["paths"][path]["updates_per_s"]]
+                    cells += [f"{med(u):.2f}", spread(u)]
+                else:
+                    cells += ["-", "-"]
             ru = [v / 1e6 for v in row["reference_updates_per_s"]]
-            lines.append(f"| {block['threads']} | {row['n_points']} | {row['scheme']} | {row['kernel_path']} | "
-                         f"{med(u):.2f} | {spread(u)} | {med(ru):.2f} | {spread(ru)} | {med(u) / med(ru):.2f} |")
+            best = med(row["updates_per_s"]) / 1e6
+            lines.append(f"| {block['threads']} | {row['n_points']} | {row['scheme']} | " + " | ".join(cells)
+                         + f" | {med(ru):.2f} | {spread(ru)} | {row['default_path']} | {best / med(ru):.2f} |")
     bw = {b["threads"]: b for b in r["bandwidth"]}
     bw1 = med(bw[1]["gb_per_s"])
     lines += ["", "## Memory bandwidth and the ceiling it sets", "",
               f"Triad kernel (3 x 256 MiB, f64): {bw1:.2f} GB/s on 1 thread "
               f"(spread {spread(bw[1]['gb_per_s'])}), {med(bw[2]['gb_per_s']):.2f} GB/s on 2 "
               f"(spread {spread(bw[2]['gb_per_s'])}).",
-              f"The gather path moves about {GATHER_BYTES_PER_POINT_UPDATE} bytes per point-update "
-              f"(counted from its field accesses), so the single-thread ceiling is about "
-              f"{bw1 * 1e9 / GATHER_BYTES_PER_POINT_UPDATE / 1e6:.1f} million point-updates per second."]
+              f"One MUSL step streams about {MUSL_BYTES_PER_POINT_UPDATE} bytes per point-update "
+              f"(counted from the kernels' field accesses), so the single-thread ceiling is about "
+              f"{bw1 * 1e9 / MUSL_BYTES_PER_POINT_UPDATE / 1e6:.1f} million point-updates per second."]
     s = r["startup"]
     lines += ["", "## Startup and whole-process times (s; median, spread)", "",
               "| what | median | spread |", "|---|---|---|",
@@ -371,10 +390,16 @@ def scaling_plot(r: dict, path: Path) -> None:
                     for row in b["results"] if row["scheme"] == scheme]
             n = [row["n_points"] for row in rows]
             ax.semilogx(n, [med(row["updates_per_s"]) / 1e6 for row in rows], styles[scheme], marker="o",
-                        color=colour, label=f"taichi_mpm, {scheme}, {threads} thread(s)")
+                        color=colour, label=f"taichi_mpm default path, {scheme}, {threads} thread(s)")
             if scheme == "standard":
                 ax.semilogx(n, [med(row["reference_updates_per_s"]) / 1e6 for row in rows], "-.",
                             marker="s", color=ref_colour, label=f"atomic-add reference, {threads} thread(s)")
+    for threads, colour in ((1, "tab:green"), (2, "tab:red")):
+        rows = [row for b in r["throughput"] if b["threads"] == threads
+                for row in b["results"] if row["scheme"] == "standard" and "coloured" in row["paths"]]
+        ax.semilogx([row["n_points"] for row in rows],
+                    [med(row["paths"]["coloured"]["updates_per_s"]) / 1e6 for row in rows], "-",
+                    marker="^", color=colour, alpha=0.6, label=f"coloured path, standard, {threads} thread(s)")
     ax.set_xlabel("material points")
     ax.set_ylabel("million point-updates per second")
     ax.set_title(f"MUSL throughput, plastic cantilever, f64, Taichi {r['machine']['taichi']} CPU", fontsize=10)

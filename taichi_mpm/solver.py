@@ -53,7 +53,10 @@ from .state import Snapshot, State
 
 log = logging.getLogger(__name__)
 
-FUSED_MAX_POINTS = 8192  # CPU runs up to this many points as serial multi-step kernels
+# On the CPU the fused serial kernel is the fastest single-thread path at every size measured
+# (about 20 M point-updates/s from 256 to 1M points, benchmarks/README.md); with more threads
+# the coloured parallel path overtakes it once launch costs are amortised.
+FUSED_MAX_POINTS = 65536
 
 
 class KernelPath(enum.Enum):
@@ -65,12 +68,19 @@ class KernelPath(enum.Enum):
 
 
 def default_path(n_points: int) -> KernelPath:
-    """FUSED for small CPU problems, COLOURED for large ones, SCATTER on a GPU."""
-    on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
-    if not on_cpu:
+    """On the CPU: FUSED on one thread or up to FUSED_MAX_POINTS, else COLOURED.
+    On a GPU: SCATTER (hardware atomics, thousands of threads)."""
+    cfg = ti.lang.impl.current_cfg()
+    if cfg.arch not in (ti.x64, ti.arm64):
         return KernelPath.SCATTER
-    return KernelPath.FUSED if n_points <= FUSED_MAX_POINTS else KernelPath.COLOURED
+    if cfg.cpu_max_num_threads == 1 or n_points <= FUSED_MAX_POINTS:
+        return KernelPath.FUSED
+    return KernelPath.COLOURED
 MAX_STEPS_PER_LAUNCH = 1 << 20
+# Parallel point loops hand each thread blocks of this many points run as an inner serial
+# loop: the CPU backend calls the parallel body once per index through a pointer, which
+# costs more than the body itself for MPM's short per-point work.
+POINT_BLOCK = 256
 
 BAD_NONFINITE = 1
 BAD_LEFT_GRID = 2
@@ -448,8 +458,9 @@ class Solver:
 
     @ti.kernel
     def _update_points(self, n_p: ti.i32, step: ti.i32, scheme: ti.template()):
-        for p in range(n_p):
-            self._update_point(p, step, scheme)
+        for blk in range((n_p + POINT_BLOCK - 1) // POINT_BLOCK):
+            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n_p)):
+                self._update_point(p, step, scheme)
 
     @ti.func
     def _count_point(self, p, x):
@@ -495,8 +506,9 @@ class Solver:
 
     @ti.kernel
     def _g2p(self, n_p: ti.i32):
-        for p in range(n_p):
-            self._g2p_point(p)
+        for blk in range((n_p + POINT_BLOCK - 1) // POINT_BLOCK):
+            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n_p)):
+                self._g2p_point(p)
 
     @ti.kernel
     def _remap_coloured(self, n_x: ti.i32):
