@@ -12,7 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from taichi_mpm.app import OutputExistsError, compare_schemes, prepare_folder, summary_table
+from taichi_mpm.app import (OutputExistsError, compare_schemes, diagnostics_table, prepare_folder,
+                            summary_table)
 from taichi_mpm.cli import CliError, init_taichi, parse_schemes
 from taichi_mpm.output import atomic_write
 from taichi_mpm.scenarios import get_scenario
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         folder.mkdir()
         results = compare_schemes(get_scenario(scenario).config, schemes, scenario, folder,
                                   frames=not args.no_frames)
-        table = summary_table(results)
+        table = summary_table(results) + "\n\n" + diagnostics_table(results)
         print(f"\n{scenario} (t = 1 s)\n{table}")
         report += [f"## {scenario}", "", f"![comparison]({scenario}/comparison.png)", "", table, ""]
     atomic_write(args.out / "summary.md", lambda f: f.write("\n".join(report).encode()))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -276,12 +277,15 @@ def study_figure(result: dict, path: Path) -> None:
                     e0 = np.nanmax(np.abs([r[key] for r in ref]))
                     ax.loglog(hs, e0 * (hs / hs.max()) ** p, ls, color="0.6", lw=0.8,
                               label=f"slope {p}")
+            ax.set_xticks(hs, [f"{h:g}" for h in hs])
+            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
             ax.set_xlabel("cell size h (m)")
             ax.set_ylabel("relative error (-)")
             ax.set_title(title, fontsize=10)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=7)
-        fig.suptitle("Convergence, quasi-static elastic cantilever (t = 1.5 s, damped)")
+        fig.suptitle("Convergence, quasi-static elastic cantilever (t = 1.5 s, damped); "
+                     "unstable runs left out")
     elif name == "stability":
         fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained", dpi=DPI)
         labels = [f"{r['scheme']}\nh = {r['cell_size']:g} m" for r in rows]
