@@ -313,7 +313,7 @@ def main() -> int:
 
 def markdown(r: dict) -> str:
     m = r["machine"]
-    lines = [f"# Benchmark results", "",
+    lines = ["# Benchmark results", "",
              f"Machine: {m['processor']}, {m['cpus']} CPUs, {m['platform']}; Python {m['python']}, "
              f"Taichi {m['taichi']}, {m['arch']}. Command: `{r['command']}`.", "",
              "## The paper's problem (cantilever-plastic, 256 points, 8000 steps to t = 1 s, f64, 1 thread)", "",

@@ -65,7 +65,7 @@ def _toml_value(value: object) -> str:
 
 def case_text(scenario: str, config: Config) -> str:
     """The TOML case file of ``config`` with every parameter and its meaning."""
-    lines = [f"# taichi-mpm case file: edit, then run with  taichi-mpm run FILE.toml --out DIR",
+    lines = ["# taichi-mpm case file: edit, then run with  taichi-mpm run FILE.toml --out DIR",
              f"scenario = {_toml_value(scenario)}", "", "[parameters]"]
     for name, value in config.to_dict().items():
         lines.append(f"{name} = {_toml_value(value)}  # {PARAMETER_HELP[name]}")

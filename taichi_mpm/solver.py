@@ -28,8 +28,10 @@ Every phase is a ``@ti.func`` of one point or one node, and the two transfers to
 the grid are written once as the contribution of one point to one node. Three
 kernel paths (:class:`KernelPath`) call them:
 
-- ``FUSED``: small problems on the CPU run many steps inside one kernel launch with
-  serial loops (the launch cost of a parallel loop, ~0.1 ms, would dominate);
+- ``FUSED``: many steps inside one kernel launch with serial loops, the CPU default on
+  one thread and up to 65,536 points: the launch cost of a parallel loop (~0.1 ms) would
+  dominate small problems, and serial loops compile without atomics (about 20 M
+  point-updates/s on one thread at every size measured, benchmarks/README.md);
 - ``SCATTER``: one parallel kernel per phase, points scatter to nodes with atomic adds
   (the straightforward MPM; the right choice on a GPU);
 - ``COLOURED``: large problems on the CPU bin the points by cell every step (a counting
@@ -45,7 +47,7 @@ from dataclasses import dataclass
 import taichi as ti
 
 from .config import Config, Plane
-from .materials import (compliance, contract, elastic_increment, mises, plane_stress_return,
+from .materials import (compliance, contract, elastic_increment, plane_stress_return,
                         radial_return)
 from .schemes import Scheme
 from .shape import CELL_CENTRE, locate, weight_and_gradient

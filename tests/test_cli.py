@@ -64,27 +64,6 @@ def test_compare_writes_figures(tmp_path):
         assert not (out / scheme / "frames").exists()
 
 
-@pytest.mark.parametrize("argv, fragment", [
-    (["run", "cantilevr-elastic"], "did you mean 'cantilever-elastic'"),
-    (["run", "cantilever-elastic", "--scheme", "selectiv"], "did you mean 'selective'"),
-    (["run", "cantilever-elastic", "--set", "youngs_modulus=-1"], "'youngs_modulus' = -1.0"),
-    (["run", "cantilever-elastic", "--set", "poisson_ratio=0.5"], "must be in (-1, 0.5)"),
-    (["run", "cantilever-elastic", "--set", "dt=0.01"], "'dt' = 0.01"),
-    (["run", "cantilever-elastic", "--set", "cell_sise=0.25"], "did you mean 'cell_size'"),
-    (["run", "cantilever-elastic", "--set", "cell_size"], "malformed"),
-    (["run", "cantilever-elastic", "--set", "points_per_cell=two"], "not an integer"),
-    (["run", "cantilever-elastic", "--set", "density=nan"], "'density' = nan"),
-    (["run", "cantilever-elastic", "--set", "length=8.3"], "does not fit the grid"),
-    (["compare", "cantilever-elastic", "--schemes", "standard,standard"], "repeats"),
-])
-def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, argv, fragment):
-    out = tmp_path / "never"
-    assert main(argv + ["--out", str(out)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert fragment in err and "\n" not in err and "Traceback" not in err
-    assert not out.exists()
-
-
 def test_existing_output_is_not_overwritten(tmp_path, capsys):
     out = tmp_path / "keep"
     out.mkdir()

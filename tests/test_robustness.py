@@ -28,6 +28,7 @@ CLI_CASES = [
     (RUN + ["--set", "cell_size="], "'cell_size=' is malformed"),
     (RUN + ["--set", "density=heavy"], "'density' = 'heavy' is not a number"),
     (RUN + ["--set", "points_per_cell=2.5"], "'points_per_cell' = '2.5' is not an integer"),
+    (RUN + ["--set", "points_per_cell=two"], "'points_per_cell' = 'two' is not an integer"),
     (RUN + ["--set", "youngs_modulus=-1"], "'youngs_modulus' = -1.0 is out of range: must be finite and > 0"),
     (RUN + ["--set", "youngs_modulus=0"], "'youngs_modulus' = 0.0 is out of range"),
     (RUN + ["--set", "poisson_ratio=0.5"], "'poisson_ratio' = 0.5 is out of range: must be in (-1, 0.5)"),
