@@ -15,6 +15,13 @@ holds the point.
 - ``selective-consistent``: as ``selective`` and also the shear part of the
   internal force uses ``G_ic`` (the transpose of the strain operator), as
   selective integration does in FEM; METHOD.md section 3.
+- ``bbar``: the volumetric companion (B-bar, Hughes 1980): the in-plane dilatation
+  increment is taken from ``G_ic``, the deviatoric part from ``G_ip``
+  (``deps_xx += (theta_c - theta_p)/2``, same for yy, so eps_zz = 0 stays exact in
+  plane strain); the internal force is its transpose, ``-V (sigma . G_ip +
+  (sigma_xx + sigma_yy)/2 (G_ic - G_ip))``. Aimed at volumetric locking of isochoric
+  plastic flow in plane strain.
+- ``selective-bbar``: ``selective-consistent`` and ``bbar`` together.
 """
 from __future__ import annotations
 
@@ -28,6 +35,7 @@ class SchemeSpec:
 
     shear_strain_at_centre: bool  # delta eps_xy from G_ic instead of G_ip
     shear_force_at_centre: bool  # sigma_xy part of f_int from G_ic instead of G_ip
+    volumetric_at_centre: bool = False  # in-plane dilatation (strain and force) from G_ic
 
 
 class Scheme(enum.Enum):
@@ -36,6 +44,10 @@ class Scheme(enum.Enum):
     STANDARD = SchemeSpec(shear_strain_at_centre=False, shear_force_at_centre=False)
     SELECTIVE = SchemeSpec(shear_strain_at_centre=True, shear_force_at_centre=False)
     SELECTIVE_CONSISTENT = SchemeSpec(shear_strain_at_centre=True, shear_force_at_centre=True)
+    BBAR = SchemeSpec(shear_strain_at_centre=False, shear_force_at_centre=False,
+                      volumetric_at_centre=True)
+    SELECTIVE_BBAR = SchemeSpec(shear_strain_at_centre=True, shear_force_at_centre=True,
+                                volumetric_at_centre=True)
 
     @property
     def label(self) -> str:
@@ -60,4 +72,6 @@ SCHEME_HELP: dict[Scheme, str] = {
     Scheme.STANDARD: "paper's Scheme 1: all strain and force components at the point (G_ip)",
     Scheme.SELECTIVE: "paper's Scheme 2: shear strain increment from cell-centre gradients (G_ic)",
     Scheme.SELECTIVE_CONSISTENT: "Scheme 2 plus the shear part of the internal force from G_ic",
+    Scheme.BBAR: "B-bar: in-plane dilatation (strain and force) from G_ic, deviator from G_ip",
+    Scheme.SELECTIVE_BBAR: "selective-consistent and bbar together",
 }

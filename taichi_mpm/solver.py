@@ -253,10 +253,14 @@ class Solver:
         s = self.state
         sig = s.sigma_p[p]
         N, G = weight_and_gradient(fx, a, c, self._inv_h)
+        Gc = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)[1]
         Gs = G  # gradient paired with the shear stress
         if ti.static(scheme.value.shear_force_at_centre):
-            _, Gs = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)
+            Gs = Gc
         f_int = -s.V_p[p] * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1], sig[3] * Gs[0] + sig[1] * G[1]])
+        if ti.static(scheme.value.volumetric_at_centre):
+            # transpose of the B-bar dilatation swap: the in-plane mean stress pairs with G_ic
+            f_int -= s.V_p[p] * 0.5 * (sig[0] + sig[1]) * (Gc - G)
         return N * s.M_p[p], f_int + N * s.M_p[p] * b
 
     @ti.func
@@ -369,14 +373,21 @@ class Solver:
         base, fx = self._cell(s.x_p[p])
         de = ti.Vector.zero(float, 4)
         dx = ti.Vector.zero(float, 2)
+        theta_c = 0.0  # in-plane dilatation rate from the cell-centre gradients
         for a, c in ti.static(ti.ndrange(2, 2)):
             N, G = weight_and_gradient(fx, a, c, self._inv_h)
+            Gc = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)[1]
             Gs = G  # gradient of the shear strain increment
             if ti.static(scheme.value.shear_strain_at_centre):
-                _, Gs = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)
+                Gs = Gc
             v = s.v_i[base + ti.Vector([a, c])]
             dx += N * v
             de += ti.Vector([G[0] * v[0], G[1] * v[1], 0.0, 0.5 * (Gs[1] * v[0] + Gs[0] * v[1])])
+            theta_c += Gc.dot(v)
+        if ti.static(scheme.value.volumetric_at_centre):
+            swap = 0.5 * (theta_c - de[0] - de[1])  # B-bar: dilatation from G_ic, deviator kept
+            de[0] += swap
+            de[1] += swap
         de *= self.dt
         dx *= self.dt
         sig = s.sigma_p[p]

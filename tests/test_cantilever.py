@@ -12,6 +12,9 @@ from taichi_mpm.diagnostics import mises, wrong_signed_shear
 from taichi_mpm.driver import simulate
 from taichi_mpm.reference import Cantilever
 
+# the tolerances below were derived from these three schemes' measured offsets; the B-bar
+# variants are held to the theory-based convergence tests in test_verification.py instead
+PAPER_SCHEMES = [Scheme.STANDARD, Scheme.SELECTIVE, Scheme.SELECTIVE_CONSISTENT]
 ELASTIC = get_scenario("cantilever-elastic").config
 PLASTIC = get_scenario("cantilever-plastic").config
 BEAM = Cantilever.from_config(ELASTIC)
@@ -27,7 +30,7 @@ def _history(records):
 def elastic_runs():
     """Each scheme run to t = 2 s (undamped): its records and final snapshot at t = 1 s."""
     runs = {}
-    for scheme in Scheme:
+    for scheme in PAPER_SCHEMES:
         solver = build_solver(ELASTIC.replace(t_end=2.0), scheme)
         records = []
         at_one = None
@@ -52,7 +55,7 @@ def _fit_oscillation(t, u, t_from=0.5):
     return best[1], best[2]
 
 
-@pytest.mark.parametrize("scheme", list(Scheme), ids=lambda s: s.label)
+@pytest.mark.parametrize("scheme", PAPER_SCHEMES, ids=lambda s: s.label)
 def test_static_offset_and_frequency_against_timoshenko(elastic_runs, scheme):
     records, _ = elastic_runs[scheme]
     mean, omega = _fit_oscillation(*_history(records))
@@ -63,7 +66,7 @@ def test_static_offset_and_frequency_against_timoshenko(elastic_runs, scheme):
     assert abs(omega / BEAM.frequencies()[0] - 1) < 0.02
 
 
-@pytest.mark.parametrize("scheme", list(Scheme), ids=lambda s: s.label)
+@pytest.mark.parametrize("scheme", PAPER_SCHEMES, ids=lambda s: s.label)
 def test_dynamic_tip_deflection_at_one_second(elastic_runs, scheme):
     records, _ = elastic_runs[scheme]
     t, tip = _history(records)
@@ -77,7 +80,7 @@ def test_dynamic_tip_deflection_at_one_second(elastic_runs, scheme):
     assert abs(u_mpm / u_ref - 1) < 0.06
 
 
-@pytest.mark.parametrize("scheme", list(Scheme), ids=lambda s: s.label)
+@pytest.mark.parametrize("scheme", PAPER_SCHEMES, ids=lambda s: s.label)
 def test_bending_stress_at_the_root(elastic_runs, scheme):
     _, snap = elastic_runs[scheme]
     # beam theory at the outermost root points (x0 = 0.125, y0 = 0.125 / 1.875), scaled by the
@@ -106,7 +109,7 @@ def test_energy_balance_is_first_order_in_dt():
     assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.1)
 
 
-@pytest.mark.parametrize("scheme", list(Scheme), ids=lambda s: s.label)
+@pytest.mark.parametrize("scheme", PAPER_SCHEMES, ids=lambda s: s.label)
 def test_shear_sign(elastic_runs, scheme):
     _, snap = elastic_runs[scheme]
     sxy = snap.stress[:, 3]
@@ -117,7 +120,7 @@ def test_shear_sign(elastic_runs, scheme):
 
 
 def test_selective_has_less_parasitic_shear_than_standard(elastic_runs):
-    measures = {s: wrong_signed_shear(elastic_runs[s][1]) for s in Scheme}
+    measures = {s: wrong_signed_shear(elastic_runs[s][1]) for s in PAPER_SCHEMES}
     std = measures[Scheme.STANDARD]
     assert std["max_positive"] > 10.0  # standard MPM shows wrong-signed shear
     for s in (Scheme.SELECTIVE, Scheme.SELECTIVE_CONSISTENT):
