@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SCHEMES = ("standard", "selective", "selective-consistent")
+SCHEMES = ("standard", "selective", "selective-consistent", "bbar", "selective-bbar")
 FULL_SIZES = (4, 8, 16, 32, 64, 128, 256)  # cells through the depth; N = 16 n^2 points
 QUICK_SIZES = (4, 16, 64)
 # bytes moved per point-update by one MUSL step if every point field is streamed once per
@@ -383,7 +383,8 @@ def scaling_plot(r: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained", dpi=110)
-    styles = {"standard": "-", "selective": "--", "selective-consistent": ":"}
+    styles = {"standard": "-", "selective": "--", "selective-consistent": ":", "bbar": "-.",
+              "selective-bbar": (0, (1, 3))}
     for threads, colour, ref_colour in ((1, "tab:blue", "tab:gray"), (2, "tab:orange", "tab:brown")):
         for scheme in SCHEMES:
             rows = [row for b in r["throughput"] if b["threads"] == threads

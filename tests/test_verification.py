@@ -83,6 +83,7 @@ def test_stability_at_h_025_to_three_seconds():
     assert not verdict["selective"]["bounded"]
     assert "energy blow-up" in verdict["selective"]["failure"]
     assert verdict["standard"]["bounded"] and verdict["selective-consistent"]["bounded"]
+    assert verdict["bbar"]["bounded"] and verdict["selective-bbar"]["bounded"]
     assert verdict["standard"]["energy_error_max"] < 2e-3
 
 
