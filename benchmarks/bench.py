@@ -258,6 +258,8 @@ def main() -> int:
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--out", type=Path, default=HERE / "results", help="output folder")
     parser.add_argument("--quick", action="store_true", help="small sizes, few repeats")
+    parser.add_argument("--replot", action="store_true",
+                        help="redraw scaling.png and bench.md from an existing bench.json")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--kwargs", default="{}", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -265,6 +267,11 @@ def main() -> int:
         print(json.dumps(WORKERS[args.worker](**json.loads(args.kwargs))))
         return 0
 
+    if args.replot:
+        result = json.loads((args.out / "bench.json").read_text())
+        (args.out / "bench.md").write_text(markdown(result))
+        scaling_plot(result, args.out / "scaling.png")
+        return 0
     quick = args.quick
     repeats = 3 if quick else 5
     sizes = QUICK_SIZES if quick else FULL_SIZES
@@ -390,8 +397,9 @@ def scaling_plot(r: dict, path: Path) -> None:
             rows = [row for b in r["throughput"] if b["threads"] == threads
                     for row in b["results"] if row["scheme"] == scheme]
             n = [row["n_points"] for row in rows]
-            ax.semilogx(n, [med(row["updates_per_s"]) / 1e6 for row in rows], styles[scheme], marker="o",
-                        color=colour, label=f"taichi_mpm default path, {scheme}, {threads} thread(s)")
+            ax.semilogx(n, [med(row["updates_per_s"]) / 1e6 for row in rows], linestyle=styles[scheme],
+                        marker="o", color=colour,
+                        label=f"taichi_mpm default path, {scheme}, {threads} thread(s)")
             if scheme == "standard":
                 ax.semilogx(n, [med(row["reference_updates_per_s"]) / 1e6 for row in rows], "-.",
                             marker="s", color=ref_colour, label=f"atomic-add reference, {threads} thread(s)")

@@ -7,7 +7,7 @@ tolerances are derived from measured discretisation offsets of this h = 0.5 m
 import numpy as np
 import pytest
 
-from taichi_mpm import Scheme, build_solver, get_scenario
+from taichi_mpm import Plane, Scheme, build_solver, get_scenario
 from taichi_mpm.diagnostics import mises, wrong_signed_shear
 from taichi_mpm.driver import simulate
 from taichi_mpm.reference import Cantilever
@@ -143,3 +143,19 @@ def test_plastic_run_stays_on_or_inside_the_yield_surface(scheme):
     assert np.all(snap.plastic_dissipation >= -1e-12)
     # the plastic runs conserve energy as well as the elastic ones (dissipation included)
     assert abs(m.balance_error / m.gravity_work) < 1e-3
+
+
+def test_plane_stress_run_keeps_sigma_zz_zero_and_stays_on_the_yield_surface():
+    # nu = 0.3 so that plane stress and plane strain differ; past first yield (t = 0.4 s)
+    cfg = PLASTIC.replace(plane=Plane.STRESS, poisson_ratio=0.3, t_end=0.4)
+    solver = build_solver(cfg, Scheme.SELECTIVE_CONSISTENT)
+    solver.advance(cfg.total_steps)
+    snap = solver.snapshot()
+    assert np.all(snap.stress[:, 2] == 0.0)
+    q = mises(snap.stress)
+    assert q.max() <= cfg.yield_stress * (1 + 1e-10)  # Newton tolerance of the return, 1e-14
+    assert (snap.plastic_strain > 0).any()
+    strain = build_solver(cfg.replace(plane=Plane.STRAIN), Scheme.SELECTIVE_CONSISTENT)
+    strain.advance(cfg.total_steps)
+    # plane stress is the more flexible idealisation for nu > 0
+    assert solver.measure().tip_deflection < strain.measure().tip_deflection < 0
