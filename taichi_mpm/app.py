@@ -22,7 +22,7 @@ import taichi as ti
 
 from . import __version__
 from .config import Config, Support
-from .diagnostics import run_diagnostics, stress_extremes, wrong_signed_shear
+from .diagnostics import run_diagnostics, stress_extremes
 from .driver import Record, simulate
 from .output import atomic_write, read_history, write_history, write_json, write_points
 from .reference import Cantilever
@@ -217,6 +217,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         spacing = config.cell_size / config.points_per_cell
         n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))
     totals = records[-1].totals
+    diagnostics = run_diagnostics(config, final, totals.tip_deflection)
     summary.update({
         "status": "failed" if failure else ("interrupted" if interrupted else "ok"),
         "steps": records[-1].step,
@@ -230,8 +231,8 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
                    "balance_error": totals.balance_error,
                    "balance_error_relative": (totals.balance_error / totals.gravity_work
                                               if totals.gravity_work else 0.0)},
-        "wrong_signed_shear": wrong_signed_shear(final),
-        "diagnostics": run_diagnostics(config, final, totals.tip_deflection),
+        "wrong_signed_shear": diagnostics["wrong_signed_shear"],
+        "diagnostics": diagnostics,
         "wall_time_s": wall,
         "startup_s": startup,
         "frames": n_frames,

@@ -323,7 +323,7 @@ class Solver:
         m = ti.Vector.zero(float, 4)
         acc = ti.Matrix.zero(float, 4, 2)
         b = self._body_force(step)
-        cid = cx * (self._nodes[1] - 1) + cy
+        cid = self._cell_id(ti.Vector([cx, cy]))
         for k in range(self._cell_start[cid], self._cell_start[cid + 1]):
             p = self._order[k]
             fx = self._cell(s.x_p[p])[1]
