@@ -237,7 +237,7 @@ def parse_value(name: str, text: str) -> object:
     """Convert the text of ``--set name=value`` to the type of parameter ``name``."""
     types = {f.name: f.type for f in fields(Config)}
     if name not in types:
-        raise ConfigError(f"unknown parameter '{name}'{_suggest(name, types)}; "
+        raise ConfigError(f"unknown parameter '{name}'{suggest(name, types)}; "
                           "see 'taichi-mpm list'")
     kind = types[name]
     if kind == "Plane" or kind == "Support":
@@ -264,7 +264,7 @@ def coerce(name: str, value: object) -> object:
         return parse_value(name, value)
     types = {f.name: f.type for f in fields(Config)}
     if name not in types:
-        raise ConfigError(f"unknown parameter '{name}'{_suggest(name, types)}; "
+        raise ConfigError(f"unknown parameter '{name}'{suggest(name, types)}; "
                           "see 'taichi-mpm list'")
     kind = types[name]
     if kind == "int":
@@ -280,7 +280,8 @@ def coerce(name: str, value: object) -> object:
     raise ConfigError(f"parameter '{name}' = {value!r} is not valid")
 
 
-def _suggest(name: str, choices: object) -> str:
+def suggest(name: str, choices: object) -> str:
+    """' (did you mean 'X'?)' for the closest valid name, or ''."""
     import difflib
 
     close = difflib.get_close_matches(name, list(choices), n=1)

@@ -12,7 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-from .config import PARAMETER_HELP, Config, ConfigError, _suggest, with_overrides
+from .config import PARAMETER_HELP, Config, ConfigError, suggest, with_overrides
 from .scenarios import SCENARIOS, get_scenario
 
 if sys.version_info >= (3, 11):
@@ -36,7 +36,7 @@ def load_case(path: Path) -> tuple[str, Config]:
         raise ConfigError(f"case file '{path}' is not valid TOML: {exc}") from None
     for key in data:
         if key not in TOP_LEVEL_KEYS:
-            raise ConfigError(f"{path}: unknown key '{key}'{_suggest(key, TOP_LEVEL_KEYS)}: "
+            raise ConfigError(f"{path}: unknown key '{key}'{suggest(key, TOP_LEVEL_KEYS)}: "
                               f"must be one of {', '.join(TOP_LEVEL_KEYS)}")
     scenario = data.get("scenario", path.stem)
     if not isinstance(scenario, str):

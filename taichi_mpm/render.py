@@ -57,6 +57,12 @@ class View:
         return max(self.spacing / 8.0, longest / MAX_IMAGE_PIXELS)
 
 
+def raster_extent(image: np.ndarray, view: View) -> tuple[float, float, float, float]:
+    """imshow extent (m) of an image made by :func:`rasterise` for ``view``."""
+    return (view.xmin, view.xmin + image.shape[1] * view.pixel,
+            view.ymin, view.ymin + image.shape[0] * view.pixel)
+
+
 def rasterise(x: np.ndarray, values: np.ndarray, view: View) -> np.ndarray:
     """Image (ny, nx) with each point's square painted in its value; NaN where empty."""
     pix = view.pixel
@@ -132,8 +138,7 @@ class FrameWriter:
         canvas = self.fig.canvas
         canvas.restore_region(self.background)
         self.image.set_data(image)
-        self.image.set_extent((self.view.xmin, self.view.xmin + image.shape[1] * self.view.pixel,
-                               self.view.ymin, self.view.ymin + image.shape[0] * self.view.pixel))
+        self.image.set_extent(raster_extent(image, self.view))
         self.heading.set_text(f"{FIELD_LABELS[self.field]} - {self.title}, t = {snapshot.t:.3f} s\n"
                               f"{_range_text(values)}")
         self.ax.draw_artist(self.image)
@@ -187,8 +192,7 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
             image = rasterise(snap.x, values, view)
             im = ax.imshow(image, origin="lower", cmap=cmap, vmin=lo, vmax=hi,
                            interpolation="nearest",
-                           extent=(view.xmin, view.xmin + image.shape[1] * view.pixel,
-                                   view.ymin, view.ymin + image.shape[0] * view.pixel))
+                           extent=raster_extent(image, view))
             _style_axes(ax, view)
             ax.set_title(f"{FIELD_LABELS[field]}, {label}\n{_range_text(values)}", fontsize=9)
         fig.colorbar(im, ax=list(axes[row, :]), label=f"{FIELD_LABELS[field]} (Pa)", shrink=0.9)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config, ConfigError, Support
+from .config import Config, ConfigError, Support, suggest
 from .schemes import Scheme
 from .solver import KernelPath, Solver
 from .state import GridSpec, State
@@ -60,11 +60,8 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
 def get_scenario(name: str) -> Scenario:
     """The registered scenario ``name``; a clear error with a suggestion otherwise."""
     if name not in SCENARIOS:
-        import difflib
-
-        close = difflib.get_close_matches(name, list(SCENARIOS), n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise ConfigError(f"unknown scenario '{name}'{hint}: must be one of {', '.join(SCENARIOS)}")
+        raise ConfigError(f"unknown scenario '{name}'{suggest(name, SCENARIOS)}: must be one of "
+                          f"{', '.join(SCENARIOS)}")
     return SCENARIOS[name]
 
 

@@ -60,12 +60,11 @@ class Scheme(enum.Enum):
         for member in cls:
             if member.label == label:
                 return member
-        import difflib
+        from .config import suggest
 
         valid = [m.label for m in cls]
-        close = difflib.get_close_matches(label, valid, n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise ValueError(f"unknown scheme '{label}'{hint}: must be one of {', '.join(valid)}")
+        raise ValueError(f"unknown scheme '{label}'{suggest(label, valid)}: must be one of "
+                         f"{', '.join(valid)}")
 
 
 SCHEME_HELP: dict[Scheme, str] = {

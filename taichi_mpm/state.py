@@ -67,6 +67,11 @@ class State:
         self.f_i = ti.Vector.field(2, float, (nx, ny))  # force, N; then acceleration, m/s^2
         self.v_i = ti.Vector.field(2, float, (nx, ny))  # remapped velocity, m/s
         self.free_i = ti.Vector.field(2, float, (nx, ny))  # 1 = free dof, 0 = fixed
+        # snapshot name -> field of every point quantity that restarts need (yielding: int)
+        self._point_fields = {"x0": self.x0_p, "x": self.x_p, "v": self.v_p,
+                              "stress": self.sigma_p, "mass": self.M_p, "volume": self.V_p,
+                              "plastic_strain": self.epsp_p, "plastic_dissipation": self.diss_p,
+                              "gravity_work": self.wg_p, "damping_dissipation": self.wd_p}
         # run bookkeeping
         self.first_bad_step = ti.field(ti.i32, ())  # first step with a non-finite or lost point
         self.bad_reason = ti.field(ti.i32, ())  # bit 1: non-finite, bit 2: point left the grid
@@ -74,16 +79,11 @@ class State:
     def load(self, points: dict[str, np.ndarray], free_dofs: np.ndarray) -> None:
         """Fill the fields from numpy arrays (keys as in :class:`Snapshot`)."""
         n = self.n_points
-        self.x0_p.from_numpy(points["x0"])
-        self.x_p.from_numpy(points["x"])
-        self.v_p.from_numpy(points["v"])
-        self.M_p.from_numpy(points["mass"])
-        self.V_p.from_numpy(points["volume"])
-        self.sigma_p.from_numpy(points.get("stress", np.zeros((n, 4))))
-        self.epsp_p.from_numpy(points.get("plastic_strain", np.zeros(n)))
-        self.diss_p.from_numpy(points.get("plastic_dissipation", np.zeros(n)))
-        self.wg_p.from_numpy(points.get("gravity_work", np.zeros(n)))
-        self.wd_p.from_numpy(points.get("damping_dissipation", np.zeros(n)))
+        required = ("x0", "x", "v", "mass", "volume")  # the rest start at zero
+        for name, field in self._point_fields.items():
+            width = getattr(field, "n", None)  # components of a vector field; None for scalars
+            zeros = np.zeros((n, width) if width else n)
+            field.from_numpy(points[name] if name in required else points.get(name, zeros))
         self.yield_p.from_numpy(points.get("yielding", np.zeros(n, dtype=np.int32)).astype(np.int32))
         self.tipw_p.from_numpy(points["tip_weight"])
         self.free_i.from_numpy(free_dofs)
@@ -92,11 +92,7 @@ class State:
 
     def restore(self, snap: Snapshot) -> None:
         """Set the point fields from a snapshot of the same model (checkpoint restart)."""
-        for name, field in (("x0", self.x0_p), ("x", self.x_p), ("v", self.v_p),
-                            ("stress", self.sigma_p), ("mass", self.M_p), ("volume", self.V_p),
-                            ("plastic_strain", self.epsp_p),
-                            ("plastic_dissipation", self.diss_p), ("gravity_work", self.wg_p),
-                            ("damping_dissipation", self.wd_p)):
+        for name, field in self._point_fields.items():
             field.from_numpy(getattr(snap, name))
         self.yield_p.from_numpy(snap.yielding.astype(np.int32))
 
