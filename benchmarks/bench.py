@@ -77,8 +77,8 @@ def worker_throughput(threads: int, cells: int, repeats: int, target_s: float) -
     from reference_musl import AtomicMUSL
 
     from taichi_mpm import Config, Scheme, build_solver
-    from taichi_mpm.scenarios import grid_spec, seed_points
-    from taichi_mpm.solver import KernelPath, default_path
+    from taichi_mpm.problems.registry import grid_spec, seed_points
+    from taichi_mpm.engine.solver import KernelPath, default_path
 
     h = 0.5
     cfg = Config(length=4 * cells * h, height=cells * h, yield_stress=4.0e3, t_end=1e9)
@@ -120,7 +120,7 @@ def worker_throughput(threads: int, cells: int, repeats: int, target_s: float) -
 def worker_paper(threads: int, repeats: int, precision: str) -> dict:
     ti = _init(threads, precision)
     from taichi_mpm import Scheme, build_solver, get_scenario
-    from taichi_mpm.diagnostics import stress_extremes
+    from taichi_mpm.verify.diagnostics import stress_extremes
 
     out = {"precision": precision, "results": []}
     for label in SCHEMES:
@@ -144,7 +144,7 @@ def worker_paper(threads: int, repeats: int, precision: str) -> dict:
 def worker_frames(n_frames: int) -> dict:
     _init(1)
     from taichi_mpm import Scheme, build_solver, get_scenario
-    from taichi_mpm.render import write_frames
+    from taichi_mpm.io.render import write_frames
 
     cfg = get_scenario("cantilever-plastic").config
     solver = build_solver(cfg, Scheme.SELECTIVE)

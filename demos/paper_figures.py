@@ -15,8 +15,8 @@ from pathlib import Path
 from taichi_mpm.app import (OutputExistsError, compare_schemes, diagnostics_table, prepare_folder,
                             summary_table)
 from taichi_mpm.cli import CliError, init_taichi, parse_schemes
-from taichi_mpm.output import atomic_write
-from taichi_mpm.scenarios import get_scenario
+from taichi_mpm.io.output import atomic_write
+from taichi_mpm.problems.registry import get_scenario
 
 FIGURES = {"elastic": "cantilever-elastic", "plastic": "cantilever-plastic"}
 

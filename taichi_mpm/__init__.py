@@ -9,8 +9,8 @@ import os
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
 from .config import Config, ConfigError, Plane, Support  # noqa: E402
-from .scenarios import SCENARIOS, build_solver, get_scenario  # noqa: E402
-from .schemes import Scheme  # noqa: E402
+from .problems.registry import SCENARIOS, build_solver, get_scenario  # noqa: E402
+from .method.integration import Scheme  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -22,12 +22,12 @@ import taichi as ti
 
 from . import __version__
 from .config import Config, Support
-from .diagnostics import run_diagnostics, stress_extremes
-from .driver import Record, simulate
-from .output import atomic_write, read_history, write_history, write_json, write_points
-from .reference import Cantilever
-from .scenarios import build_solver
-from .schemes import Scheme
+from .verify.diagnostics import run_diagnostics, stress_extremes
+from .engine.driver import Record, simulate
+from .io.output import atomic_write, read_history, write_history, write_json, write_points
+from .verify.reference import Cantilever
+from .problems.registry import build_solver
+from .method.integration import Scheme
 
 log = logging.getLogger(__name__)
 
@@ -127,8 +127,8 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     a checkpoint and ``"status": "interrupted"``. ``live_field`` (sxx, sxy or mises) shows
     the run in a window as it computes.
     """
-    from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
-    from .progress import Progress
+    from .io.checkpoint import Checkpoint, read_checkpoint, write_checkpoint
+    from .io.progress import Progress
 
     folder = Path(folder)
     start = time.perf_counter()
@@ -170,7 +170,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     bar = Progress(f"{scenario}/{scheme.label}", config.t_end, enabled=progress)
     live = None
     if live_field is not None:
-        from .live import LiveView
+        from .io.live import LiveView
 
         margin = config.grid_margin
         live = LiveView(f"taichi-mpm: {scenario}, {scheme.label}", live_field,
@@ -211,7 +211,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     write_points(folder / "points_final.npz", final)
     n_frames = 0
     if frames:
-        from .render import write_frames  # matplotlib is imported only when drawing
+        from .io.render import write_frames  # matplotlib is imported only when drawing
 
         title = f"{scheme.label}, {scenario}"
         spacing = config.cell_size / config.points_per_cell
@@ -262,7 +262,7 @@ def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder
     """Run every scheme into ``folder/<scheme>/`` and draw the side-by-side figures.
 
     An interrupted scheme ends the comparison (no figures are drawn)."""
-    from .render import comparison_figure, energy_figure, tip_figure
+    from .io.render import comparison_figure, energy_figure, tip_figure
 
     folder = Path(folder)
     results = {}

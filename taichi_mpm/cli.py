@@ -18,8 +18,8 @@ from pathlib import Path
 
 from .app import OutputExistsError, prepare_folder
 from .config import PARAMETER_HELP, Config, ConfigError, with_overrides
-from .scenarios import SCENARIOS, get_scenario
-from .schemes import SCHEME_HELP, Scheme
+from .problems.registry import SCENARIOS, get_scenario
+from .method.integration import SCHEME_HELP, Scheme
 
 log = logging.getLogger("taichi_mpm")
 
@@ -89,7 +89,7 @@ def parse_schemes(text: str) -> list[Scheme]:
 def resolve_case(scenario: str, sets: Sequence[str]) -> tuple[str, Config]:
     """``(label, config)`` of a scenario name or a ``.toml`` case file, with ``--set`` applied."""
     if scenario.endswith(".toml"):
-        from .config_file import load_case
+        from .io.config_file import load_case
 
         label, base = load_case(Path(scenario))
     else:
@@ -227,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(list_text())
         return 0
     if args.command == "show":
-        from .config_file import case_text
+        from .io.config_file import case_text
 
         try:
             label, config = resolve_case(args.scenario, args.sets)
@@ -250,7 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise CliError(f"--scheme '{args.scheme}' must name exactly one scheme")
             _check_checkpoint_every(args.checkpoint_every)
             if args.gui is not None:
-                from .live import display_available
+                from .io.live import display_available
 
                 if not display_available():
                     raise CliError("--gui needs a display (DISPLAY is not set); run without --gui "
@@ -310,7 +310,7 @@ def run_resume(args: argparse.Namespace) -> int:
 
 def run_study(args: argparse.Namespace) -> int:
     """``taichi-mpm study NAME``."""
-    from .studies import STUDIES, markdown, write_study
+    from .verify.studies import STUDIES, markdown, write_study
 
     try:
         schemes = parse_schemes(args.schemes)

@@ -1,6 +1,6 @@
 """The paper's cantilever against beam theory, and the A/B claim of selective integration.
 
-References (METHOD.md section 6) come from :mod:`taichi_mpm.reference`. The
+References (METHOD.md section 6) come from :mod:`taichi_mpm.verify.reference`. The
 tolerances are derived from measured discretisation offsets of this h = 0.5 m
 (4 cells through the depth) model, explained at each assertion.
 """
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from taichi_mpm import Plane, Scheme, build_solver, get_scenario
-from taichi_mpm.diagnostics import mises, wrong_signed_shear
-from taichi_mpm.driver import simulate
-from taichi_mpm.reference import Cantilever
+from taichi_mpm.verify.diagnostics import mises, wrong_signed_shear
+from taichi_mpm.engine.driver import simulate
+from taichi_mpm.verify.reference import Cantilever
 
 # the tolerances below were derived from these three schemes' measured offsets; the B-bar
 # variants are held to the theory-based convergence tests in test_verification.py instead

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from taichi_mpm import Scheme, build_solver, get_scenario
-from taichi_mpm.solver import KernelPath
+from taichi_mpm.engine.solver import KernelPath
 
 SCHEMES = list(Scheme)
 FREE = get_scenario("free-block").config  # no supports, no gravity, uniform velocity (1, -0.5)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_mpm.materials import (compliance, contract, elastic_increment, mises,
+from taichi_mpm.method.materials import (compliance, contract, elastic_increment, mises,
                                   plane_stress_return, radial_return)
 
 E, NU = 10.0e6, 0.3

@@ -2,7 +2,7 @@
 import numpy as np
 import taichi as ti
 
-from taichi_mpm.shape import CELL_CENTRE, locate, weight_and_gradient
+from taichi_mpm.method.basis import CELL_CENTRE, locate, weight_and_gradient
 
 H = 0.37
 

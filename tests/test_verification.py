@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from taichi_mpm import Config, Scheme
-from taichi_mpm.fem import PlaneModel
-from taichi_mpm.reference import Cantilever
-from taichi_mpm.scenarios import get_scenario
-from taichi_mpm.studies import convergence, fitted_order, is_stable, stability, timestep
+from taichi_mpm.verify.fem import PlaneModel
+from taichi_mpm.verify.reference import Cantilever
+from taichi_mpm.problems.registry import get_scenario
+from taichi_mpm.verify.studies import convergence, fitted_order, is_stable, stability, timestep
 
 SCHEMES = list(Scheme)
 

@@ -11,8 +11,8 @@ import sys
 
 import numpy as np
 
-from .diagnostics import stress_field
-from .state import Snapshot
+from ..verify.diagnostics import stress_field
+from ..engine.state import Snapshot
 
 WINDOW_PIXELS = 960  # width
 

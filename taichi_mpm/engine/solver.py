@@ -8,8 +8,8 @@ One step, in the order of METHOD.md section 2 (node i, point p):
 3. grid to point: v_p += dt sum_i a_i Phi_ip
 4. remap: m_i v_i = sum_p M_p v_p Phi_ip, zero on fixed dofs
 5. strain increment: deps_p = dt/2 sum_i (G_ip (x) v_i + v_i (x) G_ip); the
-   scheme may take the shear part from G_ic (see :mod:`taichi_mpm.schemes`)
-6. stress update by the material (:mod:`taichi_mpm.materials`)
+   scheme may take the shear part from G_ic (see :mod:`taichi_mpm.method.integration`)
+6. stress update by the material (:mod:`taichi_mpm.method.materials`)
 7. x_p += dt sum_i v_i Phi_ip and V_p *= 1 + tr deps_p, with the *remapped*
    v_i of step 4 (Sulsky et al. 1995 move points with the unremapped grid
    velocity instead; we follow METHOD.md literally, which also makes the P2G
@@ -46,11 +46,11 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from .config import Config, Plane
-from .materials import (compliance, contract, elastic_increment, plane_stress_return,
+from ..config import Config, Plane
+from ..method.materials import (compliance, contract, elastic_increment, plane_stress_return,
                         radial_return)
-from .schemes import Scheme
-from .shape import CELL_CENTRE, locate, weight_and_gradient
+from ..method.integration import Scheme
+from ..method.basis import CELL_CENTRE, locate, weight_and_gradient
 from .state import Snapshot, State
 
 log = logging.getLogger(__name__)

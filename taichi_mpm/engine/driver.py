@@ -2,7 +2,7 @@
 yield what the output layer needs. No I/O here.
 
 Each yielded :class:`Record` carries the history row and a
-:class:`~taichi_mpm.state.Snapshot` of that moment; ``frame`` marks the records
+:class:`~taichi_mpm.engine.state.Snapshot` of that moment; ``frame`` marks the records
 due for a PNG frame (every ``frame_interval`` and at the end). If the solver
 reports a failure (non-finite values, a point off the grid) or the energy
 balance shows a blow-up, the loop yields one last record with ``failure`` set
@@ -14,7 +14,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from .config import steps_per_interval, steps_to_reach
+from ..config import steps_per_interval, steps_to_reach
 from .solver import Solver, Totals
 from .state import Snapshot
 

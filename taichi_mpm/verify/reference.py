@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .config import Config
+from ..config import Config
 
 SHEAR_CORRECTION = 5.0 / 6.0  # kappa, rectangular section
 BEAM_ELEMENTS = 400

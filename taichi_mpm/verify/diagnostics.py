@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .state import Snapshot
+from ..engine.state import Snapshot
 
 STRESS_COMPONENTS = ("sxx", "syy", "szz", "sxy")
 
@@ -52,7 +52,7 @@ def profile_errors(snapshot: Snapshot, beam, cell_size: float, factor: float = 1
     """Relative L2 errors of sigma_xy against the parabola and of sigma_xx against the linear
     bending profile of beam theory, over the points within one cell of mid-span.
 
-    ``beam`` is a :class:`~taichi_mpm.reference.Cantilever`; ``factor`` scales the static
+    ``beam`` is a :class:`~taichi_mpm.verify.reference.Cantilever`; ``factor`` scales the static
     profiles (1 for a quasi-static run; the first mode's dynamic factor for a dynamic one).
     """
     sel = _mid_span(snapshot, beam.length, cell_size)
@@ -110,7 +110,7 @@ def run_diagnostics(config, snapshot: Snapshot, tip_deflection: float) -> dict[s
     dynamic run it assumes the first mode dominates). For a plastic run: the
     plastic zone and the root. Always: wrong-signed shear and within-cell scatter.
     """
-    from .config import Support
+    from ..config import Support
     from .fem import PlaneModel
     from .reference import Cantilever
 

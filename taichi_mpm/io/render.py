@@ -19,9 +19,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .diagnostics import stress_field  # noqa: E402
+from ..verify.diagnostics import stress_field  # noqa: E402
 from .output import atomic_write  # noqa: E402
-from .state import Snapshot  # noqa: E402
+from ..engine.state import Snapshot  # noqa: E402
 
 FRAME_FIELDS = ("sxx", "sxy", "mises")
 FIELD_LABELS = {"sxx": r"$\sigma_{xx}$", "syy": r"$\sigma_{yy}$", "szz": r"$\sigma_{zz}$",
@@ -258,7 +258,7 @@ def _save(fig: plt.Figure, path: Path) -> None:
 
 
 def study_figure(result: dict, path: Path) -> None:
-    """The plot of a verification study (see :mod:`taichi_mpm.studies`)."""
+    """The plot of a verification study (see :mod:`taichi_mpm.verify.studies`)."""
     rows = result["rows"]
     schemes = list(dict.fromkeys(r["scheme"] for r in rows))
     name = result["study"]

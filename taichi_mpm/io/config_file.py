@@ -12,8 +12,8 @@ import math
 import sys
 from pathlib import Path
 
-from .config import PARAMETER_HELP, Config, ConfigError, suggest, with_overrides
-from .scenarios import SCENARIOS, get_scenario
+from ..config import PARAMETER_HELP, Config, ConfigError, suggest, with_overrides
+from ..problems.registry import SCENARIOS, get_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -60,7 +60,7 @@ class Scheme(enum.Enum):
         for member in cls:
             if member.label == label:
                 return member
-        from .config import suggest
+        from ..config import suggest
 
         valid = [m.label for m in cls]
         raise ValueError(f"unknown scheme '{label}'{suggest(label, valid)}: must be one of "

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .driver import Record
+from ..engine.driver import Record
 from .output import atomic_write
-from .solver import Totals
-from .state import Snapshot
+from ..engine.solver import Totals
+from ..engine.state import Snapshot
 
 CHECKPOINT_NAME = "checkpoint.npz"
 TOTALS_FIELDS = [f.name for f in fields(Totals)]

@@ -1,5 +1,5 @@
 """Named problems: each is a :class:`~taichi_mpm.config.Config`; one builder turns
-any config into a ready :class:`~taichi_mpm.solver.Solver`.
+any config into a ready :class:`~taichi_mpm.engine.solver.Solver`.
 
 The body is the rectangle [0, length] x [0, height], seeded with
 ``points_per_cell`` x ``points_per_cell`` points per cell at the regular
@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config, ConfigError, Support, suggest
-from .schemes import Scheme
-from .solver import KernelPath, Solver
-from .state import GridSpec, State
+from ..config import Config, ConfigError, Support, suggest
+from ..method.integration import Scheme
+from ..engine.solver import KernelPath, Solver
+from ..engine.state import GridSpec, State
 
 
 @dataclass(frozen=True)

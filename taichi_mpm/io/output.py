@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .driver import Record
-from .state import Snapshot
+from ..engine.driver import Record
+from ..engine.state import Snapshot
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)

@@ -3,7 +3,7 @@
 Each study runs the solver over a set of cases, returns a plain dict of numbers
 and, through :func:`write_study`, leaves ``<name>.json``, ``<name>.md`` (a
 table) and ``<name>.png`` (a plot) in an output folder. References come from
-:mod:`taichi_mpm.reference` (beam theory) and :mod:`taichi_mpm.fem` (the 2-D
+:mod:`taichi_mpm.verify.reference` (beam theory) and :mod:`taichi_mpm.verify.fem` (the 2-D
 finite-element model), never from the MPM code.
 """
 from __future__ import annotations
@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Config
+from ..config import Config
 from .diagnostics import profile_errors, within_cell_scatter, wrong_signed_shear
-from .driver import simulate
+from ..engine.driver import simulate
 from .fem import PlaneModel
 from .reference import Cantilever
-from .scenarios import build_solver, get_scenario
-from .schemes import Scheme
+from ..problems.registry import build_solver, get_scenario
+from ..method.integration import Scheme
 
 log = logging.getLogger(__name__)
 
@@ -190,9 +190,9 @@ def markdown(result: dict) -> str:
 
 def write_study(result: dict, folder: Path) -> list[Path]:
     """``<study>.json``, ``<study>.md`` and ``<study>.png`` into ``folder``."""
-    from .app import json_safe
-    from .output import atomic_write, write_json
-    from .render import study_figure
+    from ..app import json_safe
+    from ..io.output import atomic_write, write_json
+    from ..io.render import study_figure
 
     folder = Path(folder)
     name = result["study"]
