@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from taichi_mpm.app import (OutputExistsError, compare_schemes, diagnostics_table, prepare_folder,
+from taichi_mpm.app import (OutputExistsError, compare_methods, diagnostics_table, prepare_folder,
                             summary_table)
 from taichi_mpm.cli import CliError, init_taichi, parse_schemes
 from taichi_mpm.io.output import atomic_write
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         folder = args.out / scenario
         folder.mkdir()
-        results = compare_schemes(get_scenario(scenario).config, schemes, scenario, folder,
+        results = compare_methods(get_scenario(scenario).config, schemes, scenario, folder,
                                   frames=not args.no_frames)
         table = summary_table(results) + "\n\n" + diagnostics_table(results)
         print(f"\n{scenario} (t = 1 s)\n{table}")

@@ -1,5 +1,6 @@
-"""taichi_mpm: an explicit material-point-method sandbox in Taichi for comparing
-standard and selective integration (Andersen, Andersen & Damkilde, NSCM-22, 2009).
+"""taichi_mpm: an explicit material-point-method sandbox in Taichi for comparing methods —
+basis, update order, velocity transfer and integration rule — starting from standard against
+selective integration (Andersen, Andersen & Damkilde, NSCM-22, 2009).
 
 Importing the package does not call ``ti.init``; the CLI (or your script) does.
 """
@@ -9,10 +10,10 @@ import os
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
 from .config import Config, ConfigError, Plane, Support  # noqa: E402
+from .method import AXES, Method, MethodError, parse_method  # noqa: E402
 from .problems.registry import SCENARIOS, build_solver, get_scenario  # noqa: E402
-from .method.integration import Scheme  # noqa: E402
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
-__all__ = ["Config", "ConfigError", "Plane", "Support", "SCENARIOS", "Scheme", "build_solver",
-           "get_scenario", "__version__"]
+__all__ = ["AXES", "Config", "ConfigError", "Method", "MethodError", "Plane", "Support",
+           "SCENARIOS", "build_solver", "get_scenario", "parse_method", "__version__"]

@@ -27,7 +27,7 @@ from .engine.driver import Record, simulate
 from .io.output import atomic_write, read_history, write_history, write_json, write_points
 from .verify.reference import Cantilever
 from .problems.registry import build_solver
-from .method.integration import Scheme
+from .method import Method, differing_axes, short_label
 
 log = logging.getLogger(__name__)
 
@@ -98,9 +98,9 @@ class StopRequest:
             signal.signal(sig, old)
 
 
-def config_hash(config: Config, scheme: Scheme, precision: str) -> str:
-    """SHA-256 of the resolved configuration, the scheme and the precision."""
-    text = json.dumps({"parameters": json_safe(config.to_dict()), "scheme": scheme.label,
+def config_hash(config: Config, method: Method, precision: str) -> str:
+    """SHA-256 of the resolved configuration, the method and the precision."""
+    text = json.dumps({"parameters": json_safe(config.to_dict()), "method": method.axes(),
                        "precision": precision}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -116,10 +116,10 @@ def git_commit() -> str | None:
     return out.stdout.strip() or None
 
 
-def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
+def run_case(config: Config, method: Method, scenario: str, folder: Path,
              frames: bool = True, checkpoint_every: float = 0.0, resume: bool = False,
              progress: bool = False, live_field: str | None = None) -> RunResult:
-    """Run one scheme on one configuration and write the output contract into ``folder``.
+    """Run one method on one configuration and write the output contract into ``folder``.
 
     The folder must exist (see :func:`prepare_folder`). ``checkpoint_every`` (s of simulated
     time, 0 = never) writes ``checkpoint.npz``; ``resume`` continues from the one in
@@ -132,7 +132,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
 
     folder = Path(folder)
     start = time.perf_counter()
-    solver = build_solver(config, scheme)
+    solver = build_solver(config, method)
     records: list[Record] = []
     frame_snaps = []
     energy_in = None
@@ -149,9 +149,13 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     summary = {
         "status": "running",
         "scenario": scenario,
-        "scheme": scheme.label,
+        "method": method.label,
+        "basis": method.basis.label,
+        "update": method.update.label,
+        "transfer": method.transfer.label,
+        "scheme": method.integration.label,
         "parameters": config.to_dict(),
-        "config_hash": config_hash(config, scheme, precision),
+        "config_hash": config_hash(config, method, precision),
         "dt": solver.dt,
         "critical_dt": config.critical_dt,
         "n_points": solver.state.n_points,
@@ -167,13 +171,13 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     failure = None
     interrupted = None
     wall = wall_before
-    bar = Progress(f"{scenario}/{scheme.label}", config.t_end, enabled=progress)
+    bar = Progress(f"{scenario}/{method.label}", config.t_end, enabled=progress)
     live = None
     if live_field is not None:
         from .io.live import LiveView
 
         margin = config.grid_margin
-        live = LiveView(f"taichi-mpm: {scenario}, {scheme.label}", live_field,
+        live = LiveView(f"taichi-mpm: {scenario}, {method.label}", live_field,
                         (-margin, config.length + margin, -margin, config.height + margin),
                         config.cell_size / config.points_per_cell)
     next_checkpoint = (records[-1].t if records else 0.0) + checkpoint_every
@@ -213,17 +217,17 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     if frames:
         from .io.render import write_frames  # matplotlib is imported only when drawing
 
-        title = f"{scheme.label}, {scenario}"
+        title = f"{method.label}, {scenario}"
         spacing = config.cell_size / config.points_per_cell
         n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))
     totals = records[-1].totals
-    diagnostics = run_diagnostics(config, final, totals.tip_deflection)
+    diagnostics = run_diagnostics(config, final, totals.probe)
     summary.update({
         "status": "failed" if failure else ("interrupted" if interrupted else "ok"),
         "steps": records[-1].step,
         "t_end": records[-1].t,
         "stress_extremes": stress_extremes(final),
-        "tip_deflection": totals.tip_deflection,
+        "tip_deflection": totals.probe,
         "energy": {"kinetic": totals.kinetic, "strain": totals.strain,
                    "gravity_work": totals.gravity_work,
                    "plastic_dissipation": totals.plastic_dissipation,
@@ -257,21 +261,24 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     return RunResult(summary=summary, folder=folder, final=final, records=records)
 
 
-def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder: Path,
+def compare_methods(config: Config, methods: list[Method], scenario: str, folder: Path,
                     frames: bool = True, progress: bool = False) -> dict[str, RunResult]:
-    """Run every scheme into ``folder/<scheme>/`` and draw the side-by-side figures.
+    """Run every method into ``folder/<method>/`` and draw the side-by-side figures.
 
-    An interrupted scheme ends the comparison (no figures are drawn)."""
+    The results are keyed by labels that name every axis on which the methods differ (the
+    integration rule alone when only that varies). An interrupted method ends the comparison
+    (no figures are drawn)."""
     from .io.render import comparison_figure, energy_figure, tip_figure
 
     folder = Path(folder)
+    axes = differing_axes(methods)
     results = {}
-    for scheme in schemes:
-        sub = folder / scheme.label
+    for method in methods:
+        sub = folder / method.label
         sub.mkdir(parents=True, exist_ok=True)
-        results[scheme.label] = run_case(config, scheme, scenario, sub, frames=frames,
-                                         progress=progress)
-        if results[scheme.label].summary["status"] == "interrupted":
+        key = short_label(method, axes)
+        results[key] = run_case(config, method, scenario, sub, frames=frames, progress=progress)
+        if results[key].summary["status"] == "interrupted":
             return results
     spacing = config.cell_size / config.points_per_cell
     comparison_figure({k: r.final for k, r in results.items()}, folder / "comparison.png",
@@ -290,14 +297,15 @@ def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder
     table = diagnostics_table(results)
     atomic_write(folder / "diagnostics.md", lambda f: f.write((table + "\n").encode()))
     write_json(folder / "comparison.json",
-               json_safe({"scenario": scenario, "schemes": [s.label for s in schemes],
+               json_safe({"scenario": scenario, "methods": [m.label for m in methods],
+                          "labels": list(results), "axes_compared": axes,
                           "summaries": {k: r.summary for k, r in results.items()}}))
     return results
 
 
 def summary_table(results: dict[str, RunResult]) -> str:
-    """A Markdown table of the headline numbers of each scheme."""
-    head = ("| scheme | status | tip deflection (m) | sxx min/max (Pa) | sxy min/max (Pa) | "
+    """A Markdown table of the headline numbers of each method."""
+    head = ("| method | status | tip deflection (m) | sxx min/max (Pa) | sxy min/max (Pa) | "
             "mises max (Pa) | wrong-signed sxy (vol. frac.) | energy balance error (rel.) | "
             "stepping wall (s) |")
     lines = [head, "|" + "---|" * 9]
@@ -329,13 +337,13 @@ PLASTIC_COLUMNS = (
 
 
 def diagnostics_table(results: dict[str, RunResult]) -> str:
-    """A Markdown table of the diagnostics of each scheme (those that apply)."""
+    """A Markdown table of the diagnostics of each method (those that apply)."""
     first = next(iter(results.values())).summary["diagnostics"]
     plastic = "plastic_zone" in first
     columns = [c for c in DIAGNOSTIC_COLUMNS if c[0] in first]
     if plastic:
         columns += list(PLASTIC_COLUMNS)
-    head = ["scheme", "wrong-signed sxy (volume)", "energy balance error (rel.)"]
+    head = ["method", "wrong-signed sxy (volume)", "energy balance error (rel.)"]
     head += [c[1] for c in columns]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, r in results.items():

@@ -18,8 +18,8 @@ from pathlib import Path
 
 from .app import OutputExistsError, prepare_folder
 from .config import PARAMETER_HELP, Config, ConfigError, with_overrides
-from .problems.registry import SCENARIOS, get_scenario
-from .method.integration import SCHEME_HELP, Scheme
+from .method import AXES, Method, MethodError, method_from_axes, parse_method
+from .problems.registry import SCENARIOS, check_method, get_scenario
 
 log = logging.getLogger("taichi_mpm")
 
@@ -38,11 +38,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def init_taichi(arch: str = "cpu", precision: str = "f64", deterministic: bool = False) -> None:
+def init_taichi(arch: str = "cpu", precision: str = "f64", deterministic: bool = False,
+                fast_compile: bool = False) -> None:
     """``ti.init`` for ``arch`` and ``precision``, unless Taichi already runs with both.
 
     ``deterministic`` runs the CPU backend on one thread, so that the parallel kernels' atomic
-    sums are added in a fixed order and repeated runs agree bit for bit.
+    sums are added in a fixed order and repeated runs agree bit for bit. ``fast_compile`` turns
+    off Taichi's advanced IR optimisation: kernels compile about twice as fast and run a few per
+    cent slower, with results that differ in round-off only (the test suite uses it).
     """
     import taichi as ti
 
@@ -55,6 +58,8 @@ def init_taichi(arch: str = "cpu", precision: str = "f64", deterministic: bool =
         if same_arch and cfg.default_fp == fp:
             return
     extra = {"cpu_max_num_threads": 1} if deterministic else {}
+    if fast_compile:
+        extra["advanced_optimization"] = False
     banner = io.StringIO()  # ti.init prints "[Taichi] Starting on arch=..." to stdout
     with contextlib.redirect_stdout(banner):
         ti.init(arch=target, default_fp=fp, log_level=ti.WARN, **extra)
@@ -72,18 +77,68 @@ def parse_sets(pairs: Sequence[str]) -> dict[str, str]:
     return out
 
 
-def parse_schemes(text: str) -> list[Scheme]:
-    """Comma-separated scheme names -> members (at least one, no repeats)."""
+def parse_schemes(text: str) -> list[Method]:
+    """Comma-separated integration-rule names -> methods on the default axes (no repeats)."""
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise CliError(f"--schemes '{text}' names no scheme: use e.g. standard,selective")
     try:
-        schemes = [Scheme.from_label(n) for n in names]
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
-    if len(set(schemes)) != len(schemes):
+        methods = [method_from_axes(integration=n) for n in names]
+    except MethodError as exc:
+        raise CliError(f"--schemes: {exc}") from None
+    if len(set(methods)) != len(methods):
         raise CliError(f"--schemes '{text}' repeats a scheme")
-    return schemes
+    return methods
+
+
+def parse_methods(text: str, flag: str = "--methods") -> list[Method]:
+    """Comma-separated methods (``gimp+usl,standard``) -> members (at least one, no repeats)."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise CliError(f"{flag} '{text}' names no method: use e.g. standard,gimp+selective-consistent")
+    try:
+        methods = [parse_method(n) for n in names]
+    except MethodError as exc:
+        raise CliError(f"{flag}: {exc}") from None
+    labels = [m.label for m in methods]
+    repeated = sorted({label for label in labels if labels.count(label) > 1})
+    if repeated:
+        raise CliError(f"{flag} '{text}' repeats the method '{repeated[0]}'")
+    return methods
+
+
+def single_method(args: argparse.Namespace) -> Method:
+    """The method of ``run``: --method, then --basis/--update/--transfer/--scheme on top."""
+    for flag, value in (("--method", args.method), ("--basis", args.basis), ("--update", args.update),
+                        ("--transfer", args.transfer), ("--scheme", args.scheme)):
+        if value is not None and "," in value:
+            noun = "scheme" if flag == "--scheme" else flag[2:]
+            raise CliError(f"{flag} '{value}' must name exactly one {noun}; 'taichi-mpm compare "
+                           "--methods A,B' runs several")
+    try:
+        base = parse_method(args.method) if args.method else Method()
+        if args.method:
+            for axis, flag in (("basis", args.basis), ("update", args.update),
+                               ("transfer", args.transfer), ("integration", args.scheme)):
+                named = getattr(parse_method(args.method), axis) != AXES[axis].default
+                if flag is not None and named and flag != getattr(base, axis).label:
+                    raise CliError(f"--method '{args.method}' and --{'scheme' if axis == 'integration' else axis} "
+                                   f"'{flag}' disagree on the {axis} axis")
+        return method_from_axes(args.basis, args.update, args.transfer, args.scheme, base=base)
+    except MethodError as exc:
+        raise CliError(str(exc)) from None
+
+
+def load_plugins(paths: Sequence[str]) -> None:
+    """Load ``--plugin`` files and installed entry points; errors are one line."""
+    from .method.plugins import PluginError, load_entry_points, load_plugin
+
+    try:
+        load_entry_points()
+        for path in paths:
+            load_plugin(path)
+    except (PluginError, ValueError, TypeError) as exc:
+        raise CliError(str(exc)) from None
 
 
 def resolve_case(scenario: str, sets: Sequence[str]) -> tuple[str, Config]:
@@ -127,7 +182,17 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    _add_plugin(p)
     _add_backend(p)
+
+
+def _add_plugin(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plugin", dest="plugins", action="append", default=[], metavar="FILE",
+                   help="Python file that registers your own method members (repeatable)")
+
+
+def _axis_help(axis: str) -> str:
+    return ", ".join(AXES[axis].labels())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -137,19 +202,30 @@ def build_parser() -> argparse.ArgumentParser:
                      description="Explicit MPM sandbox: standard vs selective integration "
                                  "(Andersen, Andersen & Damkilde, NSCM-22, 2009).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    p_run = sub.add_parser("run", formatter_class=fmt, help="run one scheme on a scenario")
+    p_run = sub.add_parser("run", formatter_class=fmt, help="run one method on a scenario")
     _add_run_options(p_run)
-    p_run.add_argument("--scheme", default="standard",
-                       help="integration scheme: " + ", ".join(s.label for s in Scheme))
+    p_run.add_argument("--method", default=None,
+                       help="method as its non-default labels joined by '+', e.g. gimp+usl")
+    p_run.add_argument("--basis", default=None, help="basis (default linear): " + _axis_help("basis"))
+    p_run.add_argument("--update", default=None,
+                       help="update order (default musl): " + _axis_help("update"))
+    p_run.add_argument("--transfer", default=None,
+                       help="velocity transfer (default flip): " + _axis_help("transfer"))
+    p_run.add_argument("--scheme", default=None,
+                       help="integration rule (default standard): " + _axis_help("integration"))
     p_run.add_argument("--checkpoint-every", type=float, default=0.0, metavar="T",
                        help="write checkpoint.npz every T seconds of simulated time (0 = never)")
     p_run.add_argument("--gui", nargs="?", const="sxy", default=None, choices=("sxx", "sxy", "mises"),
                        help="show the run live in a window, coloured by this field (needs a display)")
     p_cmp = sub.add_parser("compare", formatter_class=fmt,
-                           help="run several schemes on a scenario and draw them side by side")
+                           help="run several methods on a scenario and draw them side by side")
     _add_run_options(p_cmp)
-    p_cmp.add_argument("--schemes", default="standard,selective",
-                       help="comma-separated schemes: " + ", ".join(s.label for s in Scheme))
+    p_cmp.add_argument("--schemes", default=None,
+                       help="comma-separated integration rules on the default axes (default "
+                            "standard,selective): " + _axis_help("integration"))
+    p_cmp.add_argument("--methods", default=None,
+                       help="comma-separated methods, each its non-default labels joined by '+', "
+                            "e.g. standard,gimp,bspline2+selective-consistent,usl")
     p_res = sub.add_parser("resume", formatter_class=fmt,
                            help="continue an interrupted or checkpointed run in its folder")
     p_res.add_argument("folder", type=Path, help="output folder of the run")
@@ -160,19 +236,24 @@ def build_parser() -> argparse.ArgumentParser:
                              help="verification study: convergence, stability or timestep")
     p_study.add_argument("name", choices=("convergence", "stability", "timestep"))
     p_study.add_argument("--out", type=Path, required=True, help="output folder")
-    p_study.add_argument("--schemes", default=",".join(s.label for s in Scheme),
-                         help="comma-separated schemes")
+    p_study.add_argument("--schemes", default=None,
+                         help="comma-separated integration rules (default: all five)")
+    p_study.add_argument("--methods", default=None,
+                         help="comma-separated methods (e.g. standard,gimp+selective-consistent)")
     p_study.add_argument("--cell-sizes", default=None,
                          help="comma-separated cell sizes in m (convergence: 0.5,0.25,0.125; "
                               "stability: 0.5,0.25; timestep: 0.5)")
     p_study.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    _add_plugin(p_study)
     _add_backend(p_study)
     p_show = sub.add_parser("show", formatter_class=fmt,
                             help="print a scenario as a TOML case file to edit")
     p_show.add_argument("scenario", help="scenario name or .toml case file")
     p_show.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                         help="override a parameter (repeatable)")
-    sub.add_parser("list", formatter_class=fmt, help="list scenarios, schemes and parameters")
+    p_list = sub.add_parser("list", formatter_class=fmt,
+                            help="list scenarios, method axes and parameters")
+    _add_plugin(p_list)
     return parser
 
 
@@ -180,8 +261,10 @@ def list_text() -> str:
     """What ``taichi-mpm list`` prints."""
     lines = ["scenarios:"]
     lines += [f"  {s.name:24s} {s.description}" for s in SCENARIOS.values()]
-    lines += ["", "schemes:"]
-    lines += [f"  {s.label:24s} {SCHEME_HELP[s]}" for s in Scheme]
+    for name, axis in AXES.items():
+        lines += ["", f"{name} (default {axis.default.label}):"]
+        lines += [f"  {m.label:24s} {m.help}" for m in axis]
+    lines += ["", "a method is its non-default labels joined by '+', e.g. gimp+selective-consistent"]
     lines += ["", "parameters (--set NAME=VALUE; default = cantilever-elastic):"]
     defaults = Config().to_dict()
     lines += [f"  {name:20s} {str(defaults[name]):>14s}  {text}" for name, text in PARAMETER_HELP.items()]
@@ -198,7 +281,7 @@ def _exit_code(results: dict) -> int:
     for r in results.values():
         if r.summary["status"] == "failed":
             f = r.summary["failure"]
-            print(f"taichi-mpm: error: run '{r.summary['scheme']}' failed at step {f['step']} "
+            print(f"taichi-mpm: error: run '{r.summary['method']}' failed at step {f['step']} "
                   f"(t = {f['t']:.6g} s): {f['reason']}; outputs up to t = {f['last_good_t']:.6g} s "
                   f"kept in {r.folder}", file=sys.stderr)
         if r.summary["status"] == "interrupted":
@@ -224,6 +307,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     args = build_parser().parse_args(argv)
     if args.command == "list":
+        try:
+            load_plugins(args.plugins)
+        except CliError as exc:
+            return _fail(exc)
         print(list_text())
         return 0
     if args.command == "show":
@@ -243,11 +330,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "resume":
         return run_resume(args)
     try:
+        load_plugins(args.plugins)
         label, config = resolve_case(args.scenario, args.sets)
         if args.command == "run":
-            schemes = parse_schemes(args.scheme)
-            if len(schemes) != 1:
-                raise CliError(f"--scheme '{args.scheme}' must name exactly one scheme")
+            methods = [single_method(args)]
             _check_checkpoint_every(args.checkpoint_every)
             if args.gui is not None:
                 from .io.live import display_available
@@ -256,24 +342,36 @@ def main(argv: Sequence[str] | None = None) -> int:
                     raise CliError("--gui needs a display (DISPLAY is not set); run without --gui "
                                    "for headless PNG frames")
         else:
-            schemes = parse_schemes(args.schemes)
+            methods = compare_methods_arg(args)
+        for method in methods:
+            check_method(config, method)
         prepare_folder(args.out, args.overwrite)
     except (ConfigError, CliError, OutputExistsError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
-    from .app import compare_schemes, run_case
+    from .app import compare_methods, run_case
 
     progress = not args.quiet
     if args.command == "run":
-        result = run_case(config, schemes[0], label, args.out, frames=not args.no_frames,
+        result = run_case(config, methods[0], label, args.out, frames=not args.no_frames,
                           checkpoint_every=args.checkpoint_every, progress=progress,
                           live_field=args.gui)
-        results = {schemes[0].label: result}
+        results = {methods[0].label: result}
     else:
-        results = compare_schemes(config, schemes, label, args.out, frames=not args.no_frames,
+        results = compare_methods(config, methods, label, args.out, frames=not args.no_frames,
                                   progress=progress)
     _report(results, args.out, args.quiet)
     return _exit_code(results)
+
+
+def compare_methods_arg(args: argparse.Namespace) -> list[Method]:
+    """The methods of ``compare`` or ``study``: --methods, or --schemes, not both."""
+    if args.methods is not None and args.schemes is not None:
+        raise CliError("give --methods or --schemes, not both (--schemes standard,selective is "
+                       "--methods standard,selective)")
+    if args.methods is not None:
+        return parse_methods(args.methods)
+    return parse_schemes(args.schemes if args.schemes is not None else "standard,selective")
 
 
 def _check_checkpoint_every(value: float) -> None:
@@ -293,17 +391,18 @@ def run_resume(args: argparse.Namespace) -> int:
         if summary.get("status") == "ok":
             raise CliError(f"the run in '{folder}' is complete (status ok); nothing to resume")
         config = with_overrides(Config(), summary["parameters"])
-        scheme = Scheme.from_label(summary["scheme"])
+        method = method_from_axes(summary.get("basis"), summary.get("update"),
+                                  summary.get("transfer"), summary["scheme"])
     except (ConfigError, CliError, ValueError, KeyError) as exc:
         return _fail(exc)
     init_taichi(args.arch, summary.get("precision", args.precision), args.deterministic)
     from .app import run_case
 
-    result = run_case(config, scheme, summary["scenario"], folder,
+    result = run_case(config, method, summary["scenario"], folder,
                       frames=summary.get("frames_requested", True),
                       checkpoint_every=args.checkpoint_every, resume=True,
                       progress=not args.quiet)
-    results = {scheme.label: result}
+    results = {method.label: result}
     _report(results, folder, args.quiet)
     return _exit_code(results)
 
@@ -313,7 +412,10 @@ def run_study(args: argparse.Namespace) -> int:
     from .verify.studies import STUDIES, markdown, write_study
 
     try:
-        schemes = parse_schemes(args.schemes)
+        load_plugins(args.plugins)
+        if args.methods is None and args.schemes is None:
+            args.schemes = ",".join(AXES["integration"].labels())
+        methods = compare_methods_arg(args)
         sizes = parse_cell_sizes(args.cell_sizes)
         if sizes is not None and args.name == "timestep" and len(sizes) != 1:
             raise CliError("--cell-sizes for the timestep study takes one value")
@@ -321,7 +423,7 @@ def run_study(args: argparse.Namespace) -> int:
     except (CliError, OutputExistsError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
-    kwargs: dict = {"schemes": schemes}
+    kwargs: dict = {"methods": methods}
     if sizes is not None:
         kwargs["cell_size" if args.name == "timestep" else "cell_sizes"] = (
             sizes[0] if args.name == "timestep" else sizes)

@@ -59,6 +59,7 @@ class Config:
     cell_size: float = 0.5  # m, h of the square background cells
     points_per_cell: int = 2  # per direction, at the regular sub-cell centres
     grid_margin: float = 2.0  # m of empty grid beyond the body on every side
+    flip_fraction: float = 0.99  # - FLIP share of the 'blend' velocity transfer (1 FLIP, 0 PIC)
     # Time.
     t_end: float = 1.0  # s
     dt: float = 0.0  # s; 0 = dt_fraction * critical_dt
@@ -84,6 +85,9 @@ class Config:
         if not (1 <= self.points_per_cell <= 8):
             raise ConfigError(f"parameter 'points_per_cell' = {self.points_per_cell!r} is out of "
                               "range: must be an integer in [1, 8]")
+        if not 0.0 <= self.flip_fraction <= 1.0:
+            raise ConfigError(f"parameter 'flip_fraction' = {self.flip_fraction!r} is out of range: "
+                              "must be in [0, 1]")
         if not 0.0 < self.dt_fraction <= 1.0:
             raise ConfigError(f"parameter 'dt_fraction' = {self.dt_fraction!r} is out of range: "
                               "must be in (0, 1]")
@@ -225,6 +229,7 @@ PARAMETER_HELP: dict[str, str] = {
     "cell_size": "background cell size h [m]",
     "points_per_cell": "material points per cell per direction [-]",
     "grid_margin": "empty grid beyond the body on every side [m]",
+    "flip_fraction": "FLIP share of the 'blend' transfer [-], in [0, 1] (1 FLIP, 0 PIC)",
     "t_end": "simulated time [s]",
     "dt": "time step [s]; 0 = dt_fraction x critical step h/c",
     "dt_fraction": "fraction of the critical step used when dt = 0 [-]",

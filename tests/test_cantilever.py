@@ -7,14 +7,15 @@ tolerances are derived from measured discretisation offsets of this h = 0.5 m
 import numpy as np
 import pytest
 
-from taichi_mpm import Plane, Scheme, build_solver, get_scenario
+from taichi_mpm import Plane, build_solver, get_scenario
 from taichi_mpm.verify.diagnostics import mises, wrong_signed_shear
 from taichi_mpm.engine.driver import simulate
 from taichi_mpm.verify.reference import Cantilever
+from taichi_mpm.method.integration import INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
 
 # the tolerances below were derived from these three schemes' measured offsets; the B-bar
 # variants are held to the theory-based convergence tests in test_verification.py instead
-PAPER_SCHEMES = [Scheme.STANDARD, Scheme.SELECTIVE, Scheme.SELECTIVE_CONSISTENT]
+PAPER_SCHEMES = [STANDARD, SELECTIVE, SELECTIVE_CONSISTENT]
 ELASTIC = get_scenario("cantilever-elastic").config
 PLASTIC = get_scenario("cantilever-plastic").config
 BEAM = Cantilever.from_config(ELASTIC)
@@ -22,7 +23,7 @@ BEAM = Cantilever.from_config(ELASTIC)
 
 def _history(records):
     t = np.array([r.t for r in records])
-    tip = np.array([r.totals.tip_deflection for r in records])
+    tip = np.array([r.totals.probe for r in records])
     return t, tip
 
 
@@ -99,7 +100,7 @@ def test_bending_stress_at_the_root(elastic_runs, scheme):
 def test_energy_balance_is_first_order_in_dt():
     errors = []
     for fraction in (0.25, 0.125):
-        solver = build_solver(ELASTIC.replace(dt_fraction=fraction), Scheme.STANDARD)
+        solver = build_solver(ELASTIC.replace(dt_fraction=fraction), STANDARD)
         solver.advance(solver.config.total_steps)
         m = solver.measure()
         errors.append(m.balance_error / m.gravity_work)
@@ -121,14 +122,14 @@ def test_shear_sign(elastic_runs, scheme):
 
 def test_selective_has_less_parasitic_shear_than_standard(elastic_runs):
     measures = {s: wrong_signed_shear(elastic_runs[s][1]) for s in PAPER_SCHEMES}
-    std = measures[Scheme.STANDARD]
+    std = measures[STANDARD]
     assert std["max_positive"] > 10.0  # standard MPM shows wrong-signed shear
-    for s in (Scheme.SELECTIVE, Scheme.SELECTIVE_CONSISTENT):
+    for s in (SELECTIVE, SELECTIVE_CONSISTENT):
         assert measures[s]["volume_fraction"] < std["volume_fraction"]
         assert measures[s]["max_positive"] < 0.1 * std["max_positive"]
 
 
-@pytest.mark.parametrize("scheme", list(Scheme), ids=lambda s: s.label)
+@pytest.mark.parametrize("scheme", list(INTEGRATIONS), ids=lambda s: s.label)
 def test_plastic_run_stays_on_or_inside_the_yield_surface(scheme):
     solver = build_solver(PLASTIC, scheme)
     worst = 0.0
@@ -148,14 +149,14 @@ def test_plastic_run_stays_on_or_inside_the_yield_surface(scheme):
 def test_plane_stress_run_keeps_sigma_zz_zero_and_stays_on_the_yield_surface():
     # nu = 0.3 so that plane stress and plane strain differ; past first yield (t = 0.4 s)
     cfg = PLASTIC.replace(plane=Plane.STRESS, poisson_ratio=0.3, t_end=0.4)
-    solver = build_solver(cfg, Scheme.SELECTIVE_CONSISTENT)
+    solver = build_solver(cfg, SELECTIVE_CONSISTENT)
     solver.advance(cfg.total_steps)
     snap = solver.snapshot()
     assert np.all(snap.stress[:, 2] == 0.0)
     q = mises(snap.stress)
     assert q.max() <= cfg.yield_stress * (1 + 1e-10)  # Newton tolerance of the return, 1e-14
     assert (snap.plastic_strain > 0).any()
-    strain = build_solver(cfg.replace(plane=Plane.STRAIN), Scheme.SELECTIVE_CONSISTENT)
+    strain = build_solver(cfg.replace(plane=Plane.STRAIN), SELECTIVE_CONSISTENT)
     strain.advance(cfg.total_steps)
     # plane stress is the more flexible idealisation for nu > 0
-    assert solver.measure().tip_deflection < strain.measure().tip_deflection < 0
+    assert solver.measure().probe < strain.measure().probe < 0

@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 
-from taichi_mpm import Scheme, build_solver, get_scenario
+from taichi_mpm import build_solver, get_scenario
 from taichi_mpm.engine.solver import KernelPath
+from taichi_mpm.method.integration import INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
 
-SCHEMES = list(Scheme)
+SCHEMES = list(INTEGRATIONS)
 FREE = get_scenario("free-block").config  # no supports, no gravity, uniform velocity (1, -0.5)
 
 

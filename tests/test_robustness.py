@@ -11,11 +11,13 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from taichi_mpm import Config, ConfigError, Scheme, build_solver, get_scenario
+from taichi_mpm import Config, ConfigError, Method, build_solver, get_scenario
 from taichi_mpm.app import config_hash
 from taichi_mpm.cli import main
 from taichi_mpm.config import with_overrides
 from taichi_mpm.io.config_file import case_text, load_case
+from taichi_mpm.method.basis import BSPLINE2
+from taichi_mpm.method.integration import INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
 
 RUN = ["run", "cantilever-elastic"]
 
@@ -125,7 +127,7 @@ def test_bad_python_api_input(make, fragment):
 
 def test_bad_scheme_name_in_python():
     with pytest.raises(ValueError, match="unknown scheme 'selective_consistent'"):
-        Scheme.from_label("selective_consistent")
+        INTEGRATIONS.from_label("selective_consistent")
 
 
 def test_resume_refuses_a_folder_without_a_run(tmp_path, capsys):
@@ -150,7 +152,7 @@ def test_case_file_round_trip(tmp_path, capsys):
 
 def test_non_finite_state_is_caught_at_its_step():
     cfg = get_scenario("cantilever-elastic").config
-    solver = build_solver(cfg, Scheme.STANDARD)
+    solver = build_solver(cfg, STANDARD)
     solver.advance(37)
     assert solver.failure() is None
     v = solver.state.v_p.to_numpy()
@@ -166,7 +168,7 @@ def test_point_leaving_the_grid_is_caught_at_its_step():
     # the leading points pass x = 4 during step ceil(2.125 / (90 * 1.25e-4)) = 189
     cfg = get_scenario("free-block").config.replace(initial_velocity_x=90.0, initial_velocity_y=0.0)
     assert cfg.time_step == pytest.approx(1.25e-4)
-    solver = build_solver(cfg, Scheme.SELECTIVE)
+    solver = build_solver(cfg, SELECTIVE)
     solver.advance(300)
     step, reason = solver.failure()
     assert step == 189 and "left the grid" in reason
@@ -229,9 +231,12 @@ def test_interrupt_then_resume_matches_an_uninterrupted_run(tmp_path):
         mpimg.imread(png)
     assert len(np.loadtxt(out / "history.csv", delimiter=",", skiprows=1)) == round(t_stop / 0.01) + 1
 
-    assert main(["resume", str(out), "-q"]) == 0
+    # resume and reference in fresh processes, like the interrupted run (the test session's own
+    # Taichi compiles without advanced optimisation, which changes round-off)
+    cli = [sys.executable, "-m", "taichi_mpm"]
+    assert subprocess.run(cli + ["resume", str(out), "-q"], env=env).returncode == 0
     reference = tmp_path / "straight"
-    assert main(args + ["--out", str(reference), "-q"]) == 0
+    assert subprocess.run(cli + args + ["--out", str(reference), "-q"], env=env).returncode == 0
     a, b = np.load(out / "points_final.npz"), np.load(reference / "points_final.npz")
     # the fused small-problem kernels run serially: same operations in the same order, so
     # a resumed run reproduces the uninterrupted one bit for bit (measured difference 0)
@@ -249,7 +254,7 @@ def test_same_configuration_twice_gives_identical_results():
     cfg = get_scenario("cantilever-plastic").config.replace(t_end=0.3)
     runs = []
     for _ in range(2):
-        solver = build_solver(cfg, Scheme.SELECTIVE_CONSISTENT)
+        solver = build_solver(cfg, SELECTIVE_CONSISTENT)
         solver.advance(cfg.total_steps)
         runs.append(solver.snapshot())
     np.testing.assert_array_equal(runs[0].stress, runs[1].stress)
@@ -258,10 +263,11 @@ def test_same_configuration_twice_gives_identical_results():
 
 def test_config_hash_identifies_the_configuration():
     cfg = Config()
-    assert config_hash(cfg, Scheme.STANDARD, "f64") == config_hash(Config(), Scheme.STANDARD, "f64")
-    assert config_hash(cfg, Scheme.STANDARD, "f64") != config_hash(cfg, Scheme.SELECTIVE, "f64")
-    assert config_hash(cfg, Scheme.STANDARD, "f64") != config_hash(
-        cfg.replace(density=11.0), Scheme.STANDARD, "f64")
+    std, sel = Method(integration=STANDARD), Method(integration=SELECTIVE)
+    assert config_hash(cfg, std, "f64") == config_hash(Config(), std, "f64")
+    assert config_hash(cfg, std, "f64") != config_hash(cfg, sel, "f64")
+    assert config_hash(cfg, std, "f64") != config_hash(cfg.replace(density=11.0), std, "f64")
+    assert config_hash(cfg, std, "f64") != config_hash(cfg, Method(basis=BSPLINE2), "f64")
 
 
 def test_overwrite_replaces_an_existing_folder(tmp_path):

@@ -8,13 +8,14 @@ default; the full refinement and the time-step bisection are marked slow
 import numpy as np
 import pytest
 
-from taichi_mpm import Config, Scheme
+from taichi_mpm import Config
 from taichi_mpm.verify.fem import PlaneModel
 from taichi_mpm.verify.reference import Cantilever
 from taichi_mpm.problems.registry import get_scenario
 from taichi_mpm.verify.studies import convergence, fitted_order, is_stable, stability, timestep
+from taichi_mpm.method.integration import INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
 
-SCHEMES = list(Scheme)
+SCHEMES = list(INTEGRATIONS)
 
 
 def test_fitted_order_recovers_a_power_law():
@@ -45,9 +46,9 @@ def two_levels():
 
 @pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
 def test_quasi_static_tip_deflection_converges_at_second_order(two_levels, scheme):
-    rows = {r["cell_size"]: r for r in two_levels["rows"] if r["scheme"] == scheme.label}
+    rows = {r["cell_size"]: r for r in two_levels["rows"] if r["method"] == scheme.label}
     assert all(r["stable"] for r in rows.values())
-    if scheme in (Scheme.STANDARD, Scheme.SELECTIVE, Scheme.SELECTIVE_CONSISTENT):
+    if scheme in (STANDARD, SELECTIVE, SELECTIVE_CONSISTENT):
         # measured at h = 0.5: -0.98 % (standard), +1.30 % (selective variants) against the FE
         assert abs(rows[0.5]["tip_error_fe"]) < 0.015
     assert abs(rows[0.25]["tip_error_fe"]) < abs(rows[0.5]["tip_error_fe"])
@@ -65,7 +66,7 @@ def test_shear_profile_error_converges_at_first_order(two_levels, scheme):
 
 
 def test_selective_halves_the_shear_profile_error(two_levels):
-    by = {(r["scheme"], r["cell_size"]): r for r in two_levels["rows"]}
+    by = {(r["method"], r["cell_size"]): r for r in two_levels["rows"]}
     for h in (0.5, 0.25):
         std = by[("standard", h)]["shear_profile_error"]
         for s in ("selective", "selective-consistent"):
@@ -77,7 +78,7 @@ def test_selective_halves_the_shear_profile_error(two_levels):
 
 def test_stability_at_h_025_to_three_seconds():
     result = stability(cell_sizes=(0.25,))
-    verdict = {r["scheme"]: r for r in result["rows"]}
+    verdict = {r["method"]: r for r in result["rows"]}
     # the paper's non-symmetric selective scheme blows up (measured at t = 1.04 s);
     # the standard and the consistent selective schemes stay bounded
     assert not verdict["selective"]["bounded"]
@@ -98,7 +99,7 @@ def test_stable_at_the_critical_step_and_unstable_at_twice_it(scheme):
 @pytest.mark.slow
 def test_full_convergence_and_selective_instability_on_the_finest_grid():
     result = convergence()
-    by = {(r["scheme"], r["cell_size"]): r for r in result["rows"]}
+    by = {(r["method"], r["cell_size"]): r for r in result["rows"]}
     assert not by[("selective", 0.125)]["stable"]
     for s in ("standard", "selective-consistent"):
         assert 1.8 < result["orders"][s]["tip_error_fe"] < 2.2

@@ -1,43 +1,39 @@
-"""The explicit MUSL step of Andersen, Andersen & Damkilde (NSCM-22, 2009), Eqs. 2-4.
+"""The explicit MPM step, composed from the four method axes (:mod:`taichi_mpm.method`).
 
-One step, in the order of METHOD.md section 2 (node i, point p):
+One step is a *plan*: a short, compile-time list of passes over the nodes or the points,
+chosen by the update order (:func:`plan`). With the default method (linear basis, MUSL, FLIP,
+standard integration) it is METHOD.md section 2, the explicit step of Andersen, Andersen &
+Damkilde (NSCM-22, 2009), Eqs. 2-4, for node i and point p:
 
-1. point to grid: m_i = sum_p M_p Phi_ip;
-   f_i = -sum_p V_p sigma_p . G_ip + sum_p M_p b(t) Phi_ip
+1. point to grid: m_i = sum_p M_p N_ip; f_i = -sum_p V_p sigma_p . G_ip + sum_p M_p N_ip b
 2. grid: a_i = f_i / m_i, zero on fixed dofs
-3. grid to point: v_p += dt sum_i a_i Phi_ip
-4. remap: m_i v_i = sum_p M_p v_p Phi_ip, zero on fixed dofs
-5. strain increment: deps_p = dt/2 sum_i (G_ip (x) v_i + v_i (x) G_ip); the
-   scheme may take the shear part from G_ic (see :mod:`taichi_mpm.method.integration`)
+3. grid to point: v_p += dt sum_i N_ip a_i (the transfer axis: FLIP, PIC, blend, APIC)
+4. remap: m_i v_i = sum_p N_ip M_p v_p, zero on fixed dofs
+5. strain increment: deps_p = dt/2 sum_i (G_ip (x) v_i + v_i (x) G_ip); the integration rule
+   may take parts of it from the reduced gradient G_ic (the integration axis)
 6. stress update by the material (:mod:`taichi_mpm.method.materials`)
-7. x_p += dt sum_i v_i Phi_ip and V_p *= 1 + tr deps_p, with the *remapped*
-   v_i of step 4 (Sulsky et al. 1995 move points with the unremapped grid
-   velocity instead; we follow METHOD.md literally, which also makes the P2G
-   momentum of step 1 unnecessary: nothing reads it).
+7. x_p += dt sum_i N_ip v_i and V_p *= 1 + tr deps_p
 
-Glossary: x_p, v_p, M_p, V_p, sigma_p: point position, velocity, mass, volume,
-stress (xx, yy, zz, xy); m_i, v_i, f_i: nodal mass, velocity, force;
-Phi_ip = Phi_i(x_p), G_ip = grad Phi_i(x_p), G_ic = grad Phi_i at the centre of
-the cell holding p; b(t): body force per unit mass; dt: time step.
+N_ip, G_ip come from the basis axis (any stencil width); walls fold the basis
+(:func:`taichi_mpm.method.basis.reflect`). The engine knows no problem: the body force is the
+problem's ``load.value(x, t)`` (a ``@ti.func``), the probe is a weighted sum of point
+displacements with the problem's weights, and fixed dofs and walls come with the grid.
 
-Energy bookkeeping per point: wg_p += M_p b(t) . dx_p (work of gravity) and
+Energy bookkeeping per point: wg_p += M_p b . dx_p (work of the body force) and
 diss_p += V_p sigma_new : (deps - C^-1 dsigma) (plastic dissipation), so that
-kinetic + strain + dissipation - gravity work is the balance error.
+kinetic + strain + dissipation - body-force work is the balance error.
 
-Every phase is a ``@ti.func`` of one point or one node, and the two transfers to
-the grid are written once as the contribution of one point to one node. Three
-kernel paths (:class:`KernelPath`) call them:
+Every pass is a ``@ti.func`` of one point or one node, and the transfers to the grid are
+written once as the contribution of one point to one node. Three kernel paths
+(:class:`KernelPath`) run the same plan:
 
-- ``FUSED``: many steps inside one kernel launch with serial loops, the CPU default on
-  one thread and up to 65,536 points: the launch cost of a parallel loop (~0.1 ms) would
-  dominate small problems, and serial loops compile without atomics (about 20 M
-  point-updates/s on one thread at every size measured, benchmarks/README.md);
-- ``SCATTER``: one parallel kernel per phase, points scatter to nodes with atomic adds
-  (the straightforward MPM; the right choice on a GPU);
-- ``COLOURED``: large problems on the CPU bin the points by cell every step (a counting
-  sort with a cell-to-point index) and transfer to the grid cell by cell in four colours
-  (cells two apart share no node), so the transfers need no floating-point atomics and
-  every point is visited once per transfer.
+- ``FUSED``: many steps inside one kernel launch with serial loops, the CPU default on one
+  thread and up to 65,536 points (launch costs would dominate small problems);
+- ``SCATTER``: one parallel kernel per pass, points scatter to nodes with atomic adds (the
+  straightforward MPM; the right choice on a GPU);
+- ``COLOURED``: points binned by their stencil's first node every step (a counting sort), and
+  transfers to the grid bin by bin in S x S colours (bins S apart share no node, S the stencil
+  width), so the transfers need no floating-point atomics and each point is visited once.
 """
 
 import enum
@@ -47,17 +43,17 @@ from dataclasses import dataclass
 import taichi as ti
 
 from ..config import Config, Plane
+from ..method import Method
+from ..method.basis import NO_WALL, tabulate
 from ..method.materials import (compliance, contract, elastic_increment, plane_stress_return,
-                        radial_return)
-from ..method.integration import Scheme
-from ..method.basis import CELL_CENTRE, locate, weight_and_gradient
-from .state import Snapshot, State
+                                radial_return)
+from .state import DIM, Snapshot, State
 
 log = logging.getLogger(__name__)
 
 # On the CPU the fused serial kernel is the fastest single-thread path at every size measured
-# (about 20 M point-updates/s from 256 to 1M points, benchmarks/README.md); with more threads
-# the coloured parallel path overtakes it once launch costs are amortised.
+# (benchmarks/README.md); with more threads the coloured parallel path overtakes it once launch
+# costs are amortised.
 FUSED_MAX_POINTS = 65536
 
 
@@ -78,6 +74,8 @@ def default_path(n_points: int) -> KernelPath:
     if cfg.cpu_max_num_threads == 1 or n_points <= FUSED_MAX_POINTS:
         return KernelPath.FUSED
     return KernelPath.COLOURED
+
+
 MAX_STEPS_PER_LAUNCH = 1 << 20
 # Parallel point loops hand each thread blocks of this many points run as an inner serial
 # loop: the CPU backend calls the parallel body once per index through a pointer, which
@@ -89,6 +87,69 @@ BAD_LEFT_GRID = 2
 
 
 @dataclass(frozen=True)
+class Pass:
+    """One pass of a step over the nodes (``op``) or the points (the flags, in this order:
+    grid-to-point transfer, strain and stress, scatter to the nodes, motion)."""
+
+    on: str  # "nodes" or "points"
+    op: str = ""  # nodes: "clear", "accel" (a = f/m, v^L), "velocity" (v = mv/m)
+    zero_momentum: bool = False  # accel: clear mv_i for a remap that follows
+    g2p: bool = False
+    strain: bool = False
+    mass: bool = False  # scatter N M
+    force: bool = False  # scatter the internal and body force
+    momentum: bool = False  # scatter N M v_p (plus the affine part under APIC)
+    move: bool = False
+
+    @property
+    def on_nodes(self) -> bool:
+        """True for a pass over the nodes."""
+        return self.on == "nodes"
+
+    @property
+    def clears(self) -> bool:
+        return self.op == "clear"
+
+    @property
+    def accelerates(self) -> bool:
+        return self.op == "accel"
+
+    @property
+    def velocities(self) -> bool:
+        return self.op == "velocity"
+
+    @property
+    def scatters(self) -> bool:
+        """True when the pass adds to nodal sums."""
+        return self.mass or self.force or self.momentum
+
+
+def needs_updated_velocity(method: Method) -> bool:
+    """True when some pass reads v^L = v^n + dt a (so the first scatter carries momentum)."""
+    return (not method.transfer.pure_flip or method.update.move_with == "updated"
+            or method.update.strain_from == "updated")
+
+
+def plan(method: Method) -> tuple[Pass, ...]:
+    """The passes of one step for ``method``'s update order."""
+    order = method.update.strain_from
+    momentum = needs_updated_velocity(method) or order == "start"
+    clear = Pass("nodes", "clear")
+    if order == "remapped":  # MUSL and its unremapped-motion variant
+        return (clear, Pass("points", mass=True, force=True, momentum=momentum),
+                Pass("nodes", "accel", zero_momentum=True), Pass("points", g2p=True, momentum=True),
+                Pass("nodes", "velocity"), Pass("points", strain=True, move=True))
+    if order == "updated":  # USL
+        return (clear, Pass("points", mass=True, force=True, momentum=True), Pass("nodes", "accel"),
+                Pass("points", g2p=True, strain=True, move=True))
+    if order == "start":  # USF
+        return (clear, Pass("points", mass=True, momentum=True), Pass("nodes", "velocity"),
+                Pass("points", strain=True, force=True), Pass("nodes", "accel"),
+                Pass("points", g2p=True, move=True))
+    raise ValueError(f"update '{method.update.label}': unknown strain_from '{order}'")
+
+
+@dataclass(frozen=True)
 class Totals:
     """Global measures of the current state."""
 
@@ -97,7 +158,7 @@ class Totals:
     gravity_work: float  # J, work done by the body force so far
     plastic_dissipation: float  # J
     damping_dissipation: float  # J, kinetic energy removed by the (optional) damping
-    tip_deflection: float  # m, see scenarios.tip_weights
+    probe: float  # m, the problem's probe sum_p w_p (y_p - y0_p) (cantilever: tip deflection)
 
     @property
     def balance_error(self) -> float:
@@ -108,37 +169,60 @@ class Totals:
 
 @ti.data_oriented
 class Solver:
-    """Owns a :class:`State` and the kernels of one step for one scheme."""
+    """Owns a :class:`State` and the kernels of one step for one method.
 
-    def __init__(self, config: Config, scheme: Scheme, state: State,
+    ``load`` is the body force: an object with a ``@ti.func value(x, t)`` returning b (m/s^2).
+    """
+
+    def __init__(self, config: Config, method: Method, state: State, load,
                  path: KernelPath | None = None, dt: float | None = None) -> None:
         self.config = config
-        self.scheme = scheme
+        self.method = method
         self.state = state
+        self.load = load
         # dt overrides config.time_step, unchecked: only for stability studies past h / c
         self.dt = config.time_step if dt is None else dt
         self.step_count = 0
         self.path = default_path(state.n_points) if path is None else path
+        self._plan = plan(method)
+        self._needs_vL = needs_updated_velocity(method)
+        # the grid velocity that the strain and the motion read
+        self._v_strain = state.vL_i if method.update.strain_from_updated else state.v_i
+        self._v_move = state.vL_i if method.update.moves_with_updated else state.v_i
+        self._S = method.basis.stencil
         nx, ny = state.grid.shape
-        self._n_cells = (nx - 1) * (ny - 1)
+        self._nbins = (nx - self._S + 1, ny - self._S + 1)  # stencil first nodes
+        self._n_cells = self._nbins[0] * self._nbins[1]
         self._bin_in_update = self.path is KernelPath.COLOURED
         if self._bin_in_update:
-            self._cell_count = ti.field(ti.i32, self._n_cells)  # points per cell
-            self._cell_start = ti.field(ti.i32, self._n_cells + 1)  # first slot of each cell
-            self._cell_p = ti.field(ti.i32, state.n_points)  # cell of each point
-            self._slot_p = ti.field(ti.i32, state.n_points)  # rank of the point in its cell
-            self._order = ti.field(ti.i32, state.n_points)  # point indices sorted by cell
+            self._cell_count = ti.field(ti.i32, self._n_cells)  # points per bin
+            self._cell_start = ti.field(ti.i32, self._n_cells + 1)  # first slot of each bin
+            self._cell_p = ti.field(ti.i32, state.n_points)  # bin of each point
+            self._slot_p = ti.field(ti.i32, state.n_points)  # rank of the point in its bin
+            self._order = ti.field(ti.i32, state.n_points)  # point indices sorted by bin
         self._totals = ti.field(float, 6)
         # compile-time constants of the kernels
         g = state.grid
         self._origin = g.origin
+        self._h = g.cell_size
         self._inv_h = 1.0 / g.cell_size
         self._nodes = g.shape
+        # wall node indices per axis and side, NO_WALL where there is none
+        self._walls = tuple(tuple(NO_WALL if w is None else w for w in side) for side in g.walls)
+        self._has_wall = tuple(side != (None, None) for side in g.walls)
+        self._lhat = 0.5 / config.points_per_cell  # GIMP half-width, cells
+        fraction = method.transfer.flip_fraction
+        self._flip = config.flip_fraction if fraction is None else fraction
         self._lam = config.lame_lambda
         self._mu = config.shear_modulus
         self._plane_strain = config.plane is Plane.STRAIN
         self._plastic = config.is_plastic
         self._sigma_0 = config.yield_stress if config.is_plastic else 0.0
+
+    @property
+    def scheme(self):
+        """The integration rule of the method."""
+        return self.method.integration
 
     @property
     def time(self) -> float:
@@ -151,7 +235,7 @@ class Solver:
         while n_steps > 0:
             n = min(n_steps, MAX_STEPS_PER_LAUNCH)
             if self.path is KernelPath.FUSED:
-                self._advance_fused(n, self.step_count, self.scheme)
+                self._advance_fused(n, self.step_count, self.method)
             else:
                 if self.path is KernelPath.COLOURED:
                     self._count_points(self.state.n_points, self._n_cells)
@@ -163,23 +247,29 @@ class Solver:
     def _step_parallel(self, step: int, n_points: int | None = None, n_rows: int | None = None) -> None:
         n_p = self.state.n_points if n_points is None else n_points
         n_x = self._nodes[0] if n_rows is None else n_rows
-        if self.path is KernelPath.COLOURED:
-            self._sort_points(n_p, 0 if n_points == 0 else self._n_cells)
-            self._p2g_coloured(n_x, step, self.scheme)
-            self._g2p(n_p)
-            self._remap_coloured(n_x)
-        else:
-            self._clear_grid(n_x)
-            self._p2g(n_p, step, self.scheme)
-            self._grid_acceleration(n_x)
-            self._g2p_remap(n_p)
-            self._grid_velocity(n_x)
-        self._update_points(n_p, step, self.scheme)
+        m = self.method
+        coloured = self.path is KernelPath.COLOURED
+        sorted_ = False
+        for ph in self._plan:
+            if ph.on == "nodes":
+                self._node_pass(n_x, m, ph)
+                continue
+            if coloured and ph.scatters:
+                work = Pass("points", g2p=ph.g2p, strain=ph.strain)
+                if work.g2p or work.strain:
+                    self._point_pass(n_p, step, m, work)
+                if not sorted_:
+                    self._sort_points(n_p, 0 if n_points == 0 else self._n_cells)
+                    sorted_ = True
+                self._bin_pass(n_x, step, m, Pass("points", mass=ph.mass, force=ph.force,
+                                                   momentum=ph.momentum))
+            else:
+                self._point_pass(n_p, step, m, ph)
 
     def compile(self) -> None:
         """Compile every kernel of this solver by launching each on no work."""
         if self.path is KernelPath.FUSED:
-            self._advance_fused(0, self.step_count, self.scheme)
+            self._advance_fused(0, self.step_count, self.method)
         else:
             if self.path is KernelPath.COLOURED:
                 self._count_points(0, 0)
@@ -192,11 +282,11 @@ class Solver:
         ti.sync()
 
     def measure(self) -> Totals:
-        """Energies and tip deflection of the current state."""
+        """Energies and the probe of the current state."""
         self._measure()
-        k, u, w, d, dd, tip = (float(v) for v in self._totals.to_numpy())
+        k, u, w, d, dd, probe = (float(v) for v in self._totals.to_numpy())
         return Totals(kinetic=k, strain=u, gravity_work=w, plastic_dissipation=d,
-                      damping_dissipation=dd, tip_deflection=tip)
+                      damping_dissipation=dd, probe=probe)
 
     def failure(self) -> tuple[int, str] | None:
         """``(step, reason)`` of the first step that went bad, or None."""
@@ -207,7 +297,7 @@ class Solver:
         if reason & BAD_NONFINITE:
             words.append("non-finite stress, velocity or position")
         if reason & BAD_LEFT_GRID:
-            words.append("a material point left the grid")
+            words.append("a material point left the grid or crossed a wall")
         return int(self.state.first_bad_step[None]) + 1, " and ".join(words)
 
     def snapshot(self) -> Snapshot:
@@ -219,141 +309,154 @@ class Solver:
         self.state.restore(snap)
         self.step_count = snap.step
 
-    # ----- phase functions: one point or one node -----
+    # ----- the basis at one point -----
     @ti.func
-    def _time(self, step):
-        return step * self.dt
+    def _stencil(self, x, m: ti.template()):
+        """First node of the point's stencil (clamped into the grid), its grid coordinate X and
+        the 1-D factors W: rows w_x, dw_x, w_y, dw_y at the point, then the reduced-gradient
+        factors wc_x, dwc_x, wc_y, dwc_y (only when the integration rule reads them)."""
+        S = ti.static(m.basis.stencil)
+        X = (x - ti.Vector(self._origin)) * self._inv_h
+        first, W = tabulate(m.basis, m.integration, X, self._lhat, self._walls, self._has_wall)
+        hi_base = ti.Vector([self._nodes[0] - S, self._nodes[1] - S])
+        return ti.max(ti.min(first, hi_base), 0), X, W
 
     @ti.func
-    def _body_force(self, step):
-        """b(t): gravity in -y, ramped linearly over ramp_time, then held."""
-        ramp = 1.0
-        if ti.static(self.config.ramp_time > 0.0):
-            ramp = ti.min(self._time(step) / self.config.ramp_time, 1.0)
-        return ti.Vector([0.0, -self.config.gravity * ramp])
+    def _shape(self, W, a, b):
+        """N and grad N (1/m) of stencil node (a, b)."""
+        return W[0, a] * W[2, b], ti.Vector([W[1, a] * W[2, b], W[0, a] * W[3, b]]) * self._inv_h
 
     @ti.func
-    def _cell(self, x):
-        """Base node and local coordinate of x, base clamped into the grid."""
-        base, fx = locate(x, ti.Vector(self._origin), self._inv_h)
-        hi = ti.Vector([self._nodes[0] - 2, self._nodes[1] - 2])
-        return ti.max(ti.min(base, hi), 0), fx
+    def _reduced_gradient(self, W, a, b):
+        """G_ic of stencil node (a, b), 1/m."""
+        return ti.Vector([W[5, a] * W[6, b], W[4, a] * W[7, b]]) * self._inv_h
 
     @ti.func
-    def _clear_node(self, I):
+    def _body_force(self, x, step):
+        return self.load.value(x, step * self.dt)
+
+    # ----- contributions of one point to one node -----
+    @ti.func
+    def _contribution(self, p, W, I, X, a, c, b, m: ti.template(), ph: ti.template()):
+        """Mass N M_p, force -V_p sigma_p . G + N M_p b and momentum N M_p v_p (plus the APIC
+        affine part) that point p gives stencil node (a, c) at grid index I; the parts the pass
+        does not scatter are zero (and compile away)."""
         s = self.state
-        s.m_i[I] = 0.0
-        s.mv_i[I] = ti.Vector.zero(float, 2)
-        s.f_i[I] = ti.Vector.zero(float, 2)
+        N, G = self._shape(W, a, c)
+        dm = 0.0
+        df = ti.Vector.zero(float, DIM)
+        dmv = ti.Vector.zero(float, DIM)
+        if ti.static(ph.mass):
+            dm = N * s.M_p[p]
+        if ti.static(ph.force):
+            sig = s.sigma_p[p]
+            Gs = G  # gradient paired with the shear stress
+            Gc = G
+            if ti.static(m.integration.uses_centre):
+                Gc = self._reduced_gradient(W, a, c)
+            if ti.static(m.integration.shear_force_at_centre):
+                Gs = Gc
+            f_int = -s.V_p[p] * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1],
+                                           sig[3] * Gs[0] + sig[1] * G[1]])
+            if ti.static(m.integration.volumetric_at_centre):
+                # transpose of the B-bar dilatation swap: the in-plane mean stress pairs with G_ic
+                f_int -= s.V_p[p] * 0.5 * (sig[0] + sig[1]) * (Gc - G)
+            df = f_int + N * s.M_p[p] * b
+        if ti.static(ph.momentum):
+            v = s.v_p[p]
+            if ti.static(m.transfer.affine):
+                v += s.C_p[p] @ ((I - X) * self._h)
+            dmv = N * s.M_p[p] * v
+        return dm, df, dmv
 
     @ti.func
-    def _p2g_contribution(self, p, fx, a, c, b, scheme: ti.template()):
-        """Mass N M_p and force -V_p sigma_p . G + N M_p b that point p gives node (a, c) of
-        its cell (the shear part of the stress paired with G_ic when the scheme says so)."""
+    def _scatter_point(self, p, base, X, W, step, m: ti.template(), ph: ti.template()):
         s = self.state
-        sig = s.sigma_p[p]
-        N, G = weight_and_gradient(fx, a, c, self._inv_h)
-        Gc = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)[1]
-        Gs = G  # gradient paired with the shear stress
-        if ti.static(scheme.value.shear_force_at_centre):
-            Gs = Gc
-        f_int = -s.V_p[p] * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1], sig[3] * Gs[0] + sig[1] * G[1]])
-        if ti.static(scheme.value.volumetric_at_centre):
-            # transpose of the B-bar dilatation swap: the in-plane mean stress pairs with G_ic
-            f_int -= s.V_p[p] * 0.5 * (sig[0] + sig[1]) * (Gc - G)
-        return N * s.M_p[p], f_int + N * s.M_p[p] * b
-
-    @ti.func
-    def _p2g_point(self, p, step, scheme: ti.template()):
-        s = self.state
-        base, fx = self._cell(s.x_p[p])
-        b = self._body_force(step)
-        for a, c in ti.static(ti.ndrange(2, 2)):
-            m, f = self._p2g_contribution(p, fx, a, c, b, scheme)
+        S = ti.static(m.basis.stencil)
+        b = ti.Vector.zero(float, DIM)
+        if ti.static(ph.force):
+            b = self._body_force(s.x_p[p], step)
+        for a, c in ti.static(ti.ndrange(S, S)):
             I = base + ti.Vector([a, c])
-            s.m_i[I] += m
-            s.f_i[I] += f
+            dm, df, dmv = self._contribution(p, W, I, X, a, c, b, m, ph)
+            if ti.static(ph.mass):
+                s.m_i[I] += dm
+            if ti.static(ph.force):
+                s.f_i[I] += df
+            if ti.static(ph.momentum):
+                s.mv_i[I] += dmv
 
+    # ----- node passes -----
     @ti.func
-    def _node_acceleration(self, I):
+    def _node(self, I, m: ti.template(), ph: ti.template()):
         s = self.state
-        a = ti.Vector.zero(float, 2)
-        if s.m_i[I] > 0.0:
-            a = s.f_i[I] / s.m_i[I] * s.free_i[I]
-        s.f_i[I] = a  # f_i now holds a_i
-        s.mv_i[I] = ti.Vector.zero(float, 2)
+        if ti.static(ph.clears):
+            s.m_i[I] = 0.0
+            s.mv_i[I] = ti.Vector.zero(float, DIM)
+            s.f_i[I] = ti.Vector.zero(float, DIM)
+        if ti.static(ph.accelerates):
+            a = ti.Vector.zero(float, DIM)
+            if s.m_i[I] > 0.0:
+                a = s.f_i[I] / s.m_i[I] * s.free_i[I]
+            s.f_i[I] = a  # f_i now holds a_i
+            if ti.static(self._needs_vL):
+                vL = ti.Vector.zero(float, DIM)
+                if s.m_i[I] > 0.0:
+                    vL = (s.mv_i[I] / s.m_i[I] + self.dt * a) * s.free_i[I]
+                s.vL_i[I] = vL
+            if ti.static(ph.zero_momentum):
+                s.mv_i[I] = ti.Vector.zero(float, DIM)
+        if ti.static(ph.velocities):
+            v = ti.Vector.zero(float, DIM)
+            if s.m_i[I] > 0.0:
+                v = s.mv_i[I] / s.m_i[I] * s.free_i[I]
+            s.v_i[I] = v
 
+    # ----- point passes -----
     @ti.func
-    def _g2p_point(self, p):
-        """v_p += dt sum_i a_i Phi_ip (f_i holds a_i), then the optional damping."""
+    def _g2p(self, p, base, X, W, m: ti.template()):
+        """The transfer: new v_p (and C_p under APIC) from the grid, then the optional damping."""
         s = self.state
-        base, fx = self._cell(s.x_p[p])
-        dv = ti.Vector.zero(float, 2)
-        for a, c in ti.static(ti.ndrange(2, 2)):
-            N, _ = weight_and_gradient(fx, a, c, self._inv_h)
-            dv += N * s.f_i[base + ti.Vector([a, c])]
-        v = s.v_p[p] + self.dt * dv
+        S = ti.static(m.basis.stencil)
+        alpha = ti.static(self._flip)
+        affine = ti.static(m.transfer.affine)
+        dv = ti.Vector.zero(float, DIM)  # sum_i N a_i
+        vg = ti.Vector.zero(float, DIM)  # sum_i N v^L_i
+        B = ti.Matrix.zero(float, DIM, DIM)
+        for a, c in ti.static(ti.ndrange(S, S)):
+            N, G = self._shape(W, a, c)
+            I = base + ti.Vector([a, c])
+            if ti.static(alpha > 0.0 and not affine):
+                dv += N * s.f_i[I]
+            if ti.static(alpha < 1.0 or affine):
+                vL = s.vL_i[I]
+                vg += N * vL
+                if ti.static(affine):
+                    if ti.static(m.basis.apic_inertia):
+                        B += N * vL.outer_product((I - X) * self._h)
+                    else:
+                        B += vL.outer_product(G)
+        v = vg
+        if ti.static(alpha == 1.0 and not affine):
+            v = s.v_p[p] + self.dt * dv
+        elif ti.static(0.0 < alpha < 1.0 and not affine):
+            v = alpha * (s.v_p[p] + self.dt * dv) + (1.0 - alpha) * vg
+        if ti.static(affine):
+            C = B
+            if ti.static(m.basis.apic_inertia):
+                # C = B D^-1; D is diagonal (linear reproduction: sum_i N (x_i - x_p) = 0)
+                d = ti.Vector.zero(float, DIM)
+                for k in ti.static(range(S)):
+                    for e in ti.static(range(DIM)):
+                        d[e] += W[2 * e, k] * ((base[e] + k - X[e]) * self._h) ** 2
+                C = ti.Matrix([[B[0, 0] / d[0], B[0, 1] / d[1]], [B[1, 0] / d[0], B[1, 1] / d[1]]])
+            s.C_p[p] = C
         if ti.static(self.config.damping > 0.0):
             # implicit mass-proportional damping dv/dt = -alpha v, unconditionally stable
             damped = v / (1.0 + self.config.damping * self.dt)
             s.wd_p[p] += 0.5 * s.M_p[p] * (v.norm_sqr() - damped.norm_sqr())
             v = damped
         s.v_p[p] = v
-        return base, fx, v
-
-    @ti.func
-    def _g2p_remap_point(self, p):
-        s = self.state
-        base, fx, v = self._g2p_point(p)
-        for a, c in ti.static(ti.ndrange(2, 2)):
-            N, _ = weight_and_gradient(fx, a, c, self._inv_h)
-            s.mv_i[base + ti.Vector([a, c])] += N * s.M_p[p] * v
-
-    # ----- coloured path: points binned by cell, cells of one colour share no node -----
-    @ti.func
-    def _cell_id(self, base):
-        return base[0] * (self._nodes[1] - 1) + base[1]
-
-    @ti.func
-    def _cell_transfer(self, cx, cy, step, scheme: ti.template(), remap: ti.template()):
-        """Add the contributions of the points of cell (cx, cy) to its four nodes: mass and
-        force for P2G, momentum for the remap. Plain (non-atomic) adds: within one colour no
-        other cell touches these nodes."""
-        s = self.state
-        m = ti.Vector.zero(float, 4)
-        acc = ti.Matrix.zero(float, 4, 2)
-        b = self._body_force(step)
-        cid = self._cell_id(ti.Vector([cx, cy]))
-        for k in range(self._cell_start[cid], self._cell_start[cid + 1]):
-            p = self._order[k]
-            fx = self._cell(s.x_p[p])[1]
-            for a, c in ti.static(ti.ndrange(2, 2)):
-                if ti.static(remap):
-                    N = weight_and_gradient(fx, a, c, self._inv_h)[0]
-                    mv = N * s.M_p[p] * s.v_p[p]
-                    acc[2 * a + c, 0] += mv[0]
-                    acc[2 * a + c, 1] += mv[1]
-                else:
-                    dm, df = self._p2g_contribution(p, fx, a, c, b, scheme)
-                    m[2 * a + c] += dm
-                    acc[2 * a + c, 0] += df[0]
-                    acc[2 * a + c, 1] += df[1]
-        for a, c in ti.static(ti.ndrange(2, 2)):
-            I = ti.Vector([cx + a, cy + c])
-            row = ti.Vector([acc[2 * a + c, 0], acc[2 * a + c, 1]])
-            if ti.static(remap):
-                s.mv_i[I] = s.mv_i[I] + row
-            else:
-                s.m_i[I] = s.m_i[I] + m[2 * a + c]
-                s.f_i[I] = s.f_i[I] + row
-
-    @ti.func
-    def _node_velocity(self, I):
-        s = self.state
-        v = ti.Vector.zero(float, 2)
-        if s.m_i[I] > 0.0:
-            v = s.mv_i[I] / s.m_i[I] * s.free_i[I]
-        s.v_i[I] = v
 
     @ti.func
     def _return_map(self, trial):
@@ -368,133 +471,163 @@ class Solver:
         return new
 
     @ti.func
-    def _update_point(self, p, step, scheme: ti.template()):
+    def _update(self, p, base, X, W, step, m: ti.template(), strain: ti.template(),
+                move: ti.template()):
+        """Strain increment and stress update (``strain``) and/or motion (``move``) of point p."""
         s = self.state
-        base, fx = self._cell(s.x_p[p])
+        S = ti.static(m.basis.stencil)
         de = ti.Vector.zero(float, 4)
-        dx = ti.Vector.zero(float, 2)
-        theta_c = 0.0  # in-plane dilatation rate from the cell-centre gradients
-        for a, c in ti.static(ti.ndrange(2, 2)):
-            N, G = weight_and_gradient(fx, a, c, self._inv_h)
-            Gc = weight_and_gradient(ti.Vector(CELL_CENTRE), a, c, self._inv_h)[1]
-            Gs = G  # gradient of the shear strain increment
-            if ti.static(scheme.value.shear_strain_at_centre):
-                Gs = Gc
-            v = s.v_i[base + ti.Vector([a, c])]
-            dx += N * v
-            de += ti.Vector([G[0] * v[0], G[1] * v[1], 0.0, 0.5 * (Gs[1] * v[0] + Gs[0] * v[1])])
-            theta_c += Gc.dot(v)
-        if ti.static(scheme.value.volumetric_at_centre):
-            swap = 0.5 * (theta_c - de[0] - de[1])  # B-bar: dilatation from G_ic, deviator kept
-            de[0] += swap
-            de[1] += swap
-        de *= self.dt
-        dx *= self.dt
-        sig = s.sigma_p[p]
-        trial = sig + elastic_increment(de, self._lam, self._mu, self._plane_strain)
-        new = self._return_map(trial)
-        V = s.V_p[p]
-        if ti.static(self._plastic):
-            yielded = (new - trial).norm_sqr() > 0.0
-            s.yield_p[p] = 1 if yielded else 0
-            if yielded:  # an elastic step dissipates nothing (skip its round-off and writes)
-                # V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
-                d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
-                                                      self.config.poisson_ratio))
-                s.diss_p[p] += d
-                s.epsp_p[p] += d / (V * self._sigma_0)
-        s.sigma_p[p] = new
-        s.wg_p[p] += s.M_p[p] * self._body_force(step).dot(dx)
-        x = s.x_p[p] + dx
-        s.x_p[p] = x
-        s.V_p[p] = V * (1.0 + de[0] + de[1])
-        check = ti.abs(x).sum() + ti.abs(new).sum() + ti.abs(s.v_p[p]).sum()
-        reason = 0
-        if not check < 1e300:  # false for nan and inf
-            reason = BAD_NONFINITE
+        dx = ti.Vector.zero(float, DIM)
+        theta_c = 0.0  # in-plane dilatation rate from the reduced gradients
+        for a, c in ti.static(ti.ndrange(S, S)):
+            N, G = self._shape(W, a, c)
+            I = base + ti.Vector([a, c])
+            if ti.static(move):
+                dx += N * self._v_move[I]
+            if ti.static(strain):
+                Gc = G
+                if ti.static(m.integration.uses_centre):
+                    Gc = self._reduced_gradient(W, a, c)
+                Gs = G  # gradient of the shear strain increment
+                if ti.static(m.integration.shear_strain_at_centre):
+                    Gs = Gc
+                v = self._v_strain[I]
+                de += ti.Vector([G[0] * v[0], G[1] * v[1], 0.0, 0.5 * (Gs[1] * v[0] + Gs[0] * v[1])])
+                theta_c += Gc.dot(v)
+        new = s.sigma_p[p]
+        if ti.static(strain):
+            if ti.static(m.integration.volumetric_at_centre):
+                swap = 0.5 * (theta_c - de[0] - de[1])  # B-bar: dilatation from G_ic, deviator kept
+                de[0] += swap
+                de[1] += swap
+            de *= self.dt
+            sig = s.sigma_p[p]
+            trial = sig + elastic_increment(de, self._lam, self._mu, self._plane_strain)
+            new = self._return_map(trial)
+            V = s.V_p[p]
+            if ti.static(self._plastic):
+                yielded = (new - trial).norm_sqr() > 0.0
+                s.yield_p[p] = 1 if yielded else 0
+                if yielded:  # an elastic step dissipates nothing (skip its round-off and writes)
+                    # V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
+                    d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
+                                                          self.config.poisson_ratio))
+                    s.diss_p[p] += d
+                    s.epsp_p[p] += d / (V * self._sigma_0)
+            s.sigma_p[p] = new
+            s.V_p[p] = V * (1.0 + de[0] + de[1])
+        if ti.static(move):
+            dx *= self.dt
+            s.wg_p[p] += s.M_p[p] * self._body_force(s.x_p[p], step).dot(dx)
+            x = s.x_p[p] + dx
+            s.x_p[p] = x
+            check = ti.abs(x).sum() + ti.abs(new).sum() + ti.abs(s.v_p[p]).sum()
+            reason = 0
+            if not check < 1e300:  # false for nan and inf
+                reason = BAD_NONFINITE
+            if self._outside(x, m):
+                reason |= BAD_LEFT_GRID
+            if reason != 0:
+                ti.atomic_min(s.first_bad_step[None], step)
+                ti.atomic_or(s.bad_reason[None], reason)
+            if ti.static(self._bin_in_update):
+                self._count_point(p, x, m)  # bin for the next step while x is at hand
+
+    @ti.func
+    def _outside(self, x, m: ti.template()):
+        """True when the stencil at x leaves the grid or x lies beyond a wall."""
         X = (x - ti.Vector(self._origin)) * self._inv_h
-        if (X[0] < 0.0 or X[1] < 0.0 or X[0] >= self._nodes[0] - 1.0
-                or X[1] >= self._nodes[1] - 1.0):
-            reason |= BAD_LEFT_GRID
-        if reason != 0:
-            ti.atomic_min(s.first_bad_step[None], step)
-            ti.atomic_or(s.bad_reason[None], reason)
-        if ti.static(self._bin_in_update):
-            self._count_point(p, x)  # bin for the next step while x is at hand
+        out = False
+        for d in ti.static(range(DIM)):
+            first = m.basis.first(X[d])
+            if first < 0 or first + m.basis.stencil - 1 > self._nodes[d] - 1:
+                out = True
+            lo, hi = ti.static(self._walls[d])
+            if ti.static(lo != NO_WALL):
+                if X[d] < lo:
+                    out = True
+            if ti.static(hi != NO_WALL):
+                if X[d] > hi:
+                    out = True
+        return out
+
+    @ti.func
+    def _point(self, p, step, m: ti.template(), ph: ti.template()):
+        """Everything pass ``ph`` does for point p, in the order transfer, strain, scatter, move."""
+        base, X, W = self._stencil(self.state.x_p[p], m)
+        if ti.static(ph.g2p):
+            self._g2p(p, base, X, W, m)
+        if ti.static(ph.strain):
+            self._update(p, base, X, W, step, m, True, False)
+        if ti.static(ph.scatters):
+            self._scatter_point(p, base, X, W, step, m, ph)
+        if ti.static(ph.move):
+            self._update(p, base, X, W, step, m, False, True)
 
     # ----- kernels: fused small-problem path -----
     @ti.kernel
-    def _advance_fused(self, n: ti.i32, step0: ti.i32, scheme: ti.template()):
+    def _advance_fused(self, n: ti.i32, step0: ti.i32, m: ti.template()):
         nx, ny = ti.static(self._nodes)
         ti.loop_config(serialize=True)
         for k in range(n):
             step = step0 + k
-            for i, j in ti.ndrange(nx, ny):
-                self._clear_node(ti.Vector([i, j]))
-            for p in range(self.state.n_points):
-                self._p2g_point(p, step, scheme)
-            for i, j in ti.ndrange(nx, ny):
-                self._node_acceleration(ti.Vector([i, j]))
-            for p in range(self.state.n_points):
-                self._g2p_remap_point(p)
-            for i, j in ti.ndrange(nx, ny):
-                self._node_velocity(ti.Vector([i, j]))
-            for p in range(self.state.n_points):
-                self._update_point(p, step, scheme)
-
-    # ----- kernels: parallel path, one launch per phase -----
-    # (loop sizes are arguments so that compile() can launch each kernel on no work)
-    @ti.kernel
-    def _clear_grid(self, n_x: ti.i32):
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._clear_node(ti.Vector([i, j]))
-
-    @ti.kernel
-    def _p2g(self, n_p: ti.i32, step: ti.i32, scheme: ti.template()):
-        for p in range(n_p):
-            self._p2g_point(p, step, scheme)
-
-    @ti.kernel
-    def _grid_acceleration(self, n_x: ti.i32):
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._node_acceleration(ti.Vector([i, j]))
-
-    @ti.kernel
-    def _g2p_remap(self, n_p: ti.i32):
-        for p in range(n_p):
-            self._g2p_remap_point(p)
-
-    @ti.kernel
-    def _grid_velocity(self, n_x: ti.i32):
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._node_velocity(ti.Vector([i, j]))
-
-    @ti.kernel
-    def _update_points(self, n_p: ti.i32, step: ti.i32, scheme: ti.template()):
-        for blk in range((n_p + POINT_BLOCK - 1) // POINT_BLOCK):
-            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n_p)):
-                self._update_point(p, step, scheme)
+            for ph in ti.static(self._plan):
+                if ti.static(ph.on_nodes):
+                    for i, j in ti.ndrange(nx, ny):
+                        self._node(ti.Vector([i, j]), m, ph)
+                else:
+                    for p in range(self.state.n_points):
+                        self._point_fused(p, step, m, ph)
 
     @ti.func
-    def _count_point(self, p, x):
-        """Record the cell of point p at x and its rank among the cell's points."""
-        base, _ = self._cell(x)
-        cid = self._cell_id(base)
+    def _point_fused(self, p, step, m: ti.template(), ph: ti.template()):
+        # the MUSL update pass keeps strain and motion in one stencil loop (as METHOD.md step 7)
+        if ti.static(ph.strain and ph.move and not ph.g2p and not ph.scatters):
+            base, X, W = self._stencil(self.state.x_p[p], m)
+            self._update(p, base, X, W, step, m, True, True)
+        else:
+            self._point(p, step, m, ph)
+
+    # ----- kernels: parallel paths, one launch per pass -----
+    # (loop sizes are arguments so that compile() can launch each kernel on no work)
+    @ti.kernel
+    def _node_pass(self, n_x: ti.i32, m: ti.template(), ph: ti.template()):
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            self._node(ti.Vector([i, j]), m, ph)
+
+    @ti.kernel
+    def _point_pass(self, n_p: ti.i32, step: ti.i32, m: ti.template(), ph: ti.template()):
+        for blk in range((n_p + POINT_BLOCK - 1) // POINT_BLOCK):
+            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n_p)):
+                self._point_fused(p, step, m, ph)
+
+    # ----- coloured path: points binned by stencil, bins S apart share no node -----
+    @ti.func
+    def _bin_id(self, base):
+        return base[0] * self._nbins[1] + base[1]
+
+    @ti.func
+    def _count_point(self, p, x, m: ti.template()):
+        """Record the bin of point p at x and its rank among the bin's points."""
+        X = (x - ti.Vector(self._origin)) * self._inv_h
+        first = ti.Vector([m.basis.first(X[d]) for d in ti.static(range(DIM))])
+        hi_base = ti.Vector([self._nodes[0] - m.basis.stencil, self._nodes[1] - m.basis.stencil])
+        cid = self._bin_id(ti.max(ti.min(first, hi_base), 0))
         self._cell_p[p] = cid
         self._slot_p[p] = ti.atomic_add(self._cell_count[cid], 1)
 
     @ti.kernel
     def _count_points(self, n_p: ti.i32, n_c: ti.i32):
-        """Bin every point by cell from scratch (the update keeps the bins afterwards)."""
+        """Bin every point from scratch (the motion pass keeps the bins afterwards)."""
         for c in range(n_c):
             self._cell_count[c] = 0
         for p in range(n_p):
-            self._count_point(p, self.state.x_p[p])
+            self._count_point(p, self.state.x_p[p], self.method)
 
     @ti.kernel
     def _sort_points(self, n_p: ti.i32, n_c: ti.i32):
-        """Counting sort from the bins: exclusive scan of the counts, fill the cell-to-point
-        index, clear the counts for the update to refill."""
+        """Counting sort from the bins: exclusive scan of the counts, fill the bin-to-point
+        index, clear the counts for the motion pass to refill."""
         total = 0
         ti.loop_config(serialize=True)
         for c in range(n_c):
@@ -506,31 +639,46 @@ class Solver:
         for c in range(n_c):
             self._cell_count[c] = 0
 
-    @ti.kernel
-    def _p2g_coloured(self, n_x: ti.i32, step: ti.i32, scheme: ti.template()):
-        ncx, ncy = ti.static(self._nodes[0] - 1, self._nodes[1] - 1)
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._clear_node(ti.Vector([i, j]))
-        for ox, oy in ti.static(ti.ndrange(2, 2)):
-            for i, j in ti.ndrange((ti.min(n_x, ncx) - ox + 1) // 2, (ncy - oy + 1) // 2):
-                self._cell_transfer(2 * i + ox, 2 * j + oy, step, scheme, False)
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._node_acceleration(ti.Vector([i, j]))
+    @ti.func
+    def _bin_transfer(self, bx, by, step, m: ti.template(), ph: ti.template()):
+        """Add the contributions of the points of bin (bx, by) to its S x S nodes. Plain
+        (non-atomic) adds: within one colour no other bin touches these nodes."""
+        s = self.state
+        S = ti.static(m.basis.stencil)
+        dm = ti.Vector.zero(float, S * S)
+        df = ti.Matrix.zero(float, S * S, DIM)
+        dmv = ti.Matrix.zero(float, S * S, DIM)
+        cid = self._bin_id(ti.Vector([bx, by]))
+        for k in range(self._cell_start[cid], self._cell_start[cid + 1]):
+            p = self._order[k]
+            base, X, W = self._stencil(s.x_p[p], m)
+            b = ti.Vector.zero(float, DIM)
+            if ti.static(ph.force):
+                b = self._body_force(s.x_p[p], step)
+            for a, c in ti.static(ti.ndrange(S, S)):
+                q = ti.static(S * a + c)
+                pm, pf, pmv = self._contribution(p, W, base + ti.Vector([a, c]), X, a, c, b, m, ph)
+                dm[q] += pm
+                for e in ti.static(range(DIM)):
+                    df[q, e] += pf[e]
+                    dmv[q, e] += pmv[e]
+        for a, c in ti.static(ti.ndrange(S, S)):
+            q = ti.static(S * a + c)
+            I = ti.Vector([bx + a, by + c])
+            if ti.static(ph.mass):
+                s.m_i[I] = s.m_i[I] + dm[q]
+            if ti.static(ph.force):
+                s.f_i[I] = s.f_i[I] + ti.Vector([df[q, 0], df[q, 1]])
+            if ti.static(ph.momentum):
+                s.mv_i[I] = s.mv_i[I] + ti.Vector([dmv[q, 0], dmv[q, 1]])
 
     @ti.kernel
-    def _g2p(self, n_p: ti.i32):
-        for blk in range((n_p + POINT_BLOCK - 1) // POINT_BLOCK):
-            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n_p)):
-                self._g2p_point(p)
-
-    @ti.kernel
-    def _remap_coloured(self, n_x: ti.i32):
-        ncx, ncy = ti.static(self._nodes[0] - 1, self._nodes[1] - 1)
-        for ox, oy in ti.static(ti.ndrange(2, 2)):
-            for i, j in ti.ndrange((ti.min(n_x, ncx) - ox + 1) // 2, (ncy - oy + 1) // 2):
-                self._cell_transfer(2 * i + ox, 2 * j + oy, 0, self.scheme, True)
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._node_velocity(ti.Vector([i, j]))
+    def _bin_pass(self, n_x: ti.i32, step: ti.i32, m: ti.template(), ph: ti.template()):
+        S = ti.static(m.basis.stencil)
+        nbx, nby = ti.static(self._nbins)
+        for ox, oy in ti.static(ti.ndrange(S, S)):
+            for i, j in ti.ndrange((ti.min(n_x, nbx) - ox + S - 1) // S, (nby - oy + S - 1) // S):
+                self._bin_transfer(S * i + ox, S * j + oy, step, m, ph)
 
     @ti.kernel
     def _measure(self):
@@ -545,5 +693,4 @@ class Solver:
             self._totals[2] += s.wg_p[p]
             self._totals[3] += s.diss_p[p]
             self._totals[4] += s.wd_p[p]
-            self._totals[5] += s.tipw_p[p] * (s.x_p[p][1] - s.x0_p[p][1])
-
+            self._totals[5] += s.probe_w_p[p] * (s.x_p[p][1] - s.x0_p[p][1])

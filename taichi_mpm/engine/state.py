@@ -12,13 +12,22 @@ import numpy as np
 import taichi as ti
 
 
+DIM = 2  # spatial dimension of every field
+
+
 @dataclass(frozen=True)
 class GridSpec:
-    """A regular grid of ``shape`` nodes, node (0, 0) at ``origin``, spacing ``cell_size``."""
+    """A regular grid of ``shape`` nodes, node (0, 0) at ``origin``, spacing ``cell_size``.
+
+    ``walls[d] = (lo, hi)``: node indices of clamped grid lines on axis d (None: no wall on that
+    side). Bases wider than linear fold their functions at walls (method.basis.reflect), and a
+    point crossing a wall has left the domain.
+    """
 
     origin: tuple[float, float]  # m
     cell_size: float  # m
     shape: tuple[int, int]  # nodes along x, y
+    walls: tuple[tuple[int | None, int | None], ...] = ((None, None), (None, None))
 
 
 @dataclass
@@ -38,6 +47,7 @@ class Snapshot:
     gravity_work: np.ndarray  # (N,) work done on the point by the body force, J
     damping_dissipation: np.ndarray  # (N,) kinetic energy removed by damping, J
     yielding: np.ndarray  # (N,) 1 if the point yielded in the last step
+    affine: np.ndarray  # (N, 4) affine velocity C_p (xx, xy, yx, yy) of APIC, 1/s; zero otherwise
 
 
 @ti.data_oriented
@@ -49,9 +59,10 @@ class State:
         self.grid = grid
         nx, ny = grid.shape
         # material points p
-        self.x_p = ti.Vector.field(2, float, n_points)  # position, m
-        self.x0_p = ti.Vector.field(2, float, n_points)  # initial position, m
-        self.v_p = ti.Vector.field(2, float, n_points)  # velocity, m/s
+        self.x_p = ti.Vector.field(DIM, float, n_points)  # position, m
+        self.x0_p = ti.Vector.field(DIM, float, n_points)  # initial position, m
+        self.v_p = ti.Vector.field(DIM, float, n_points)  # velocity, m/s
+        self.C_p = ti.Matrix.field(DIM, DIM, float, n_points)  # APIC affine velocity, 1/s
         self.M_p = ti.field(float, n_points)  # mass, kg (constant)
         self.V_p = ti.field(float, n_points)  # volume, m^3
         self.sigma_p = ti.Vector.field(4, float, n_points)  # stress xx, yy, zz, xy, Pa
@@ -60,18 +71,20 @@ class State:
         self.wg_p = ti.field(float, n_points)  # work of the body force, J
         self.wd_p = ti.field(float, n_points)  # kinetic energy removed by damping, J
         self.yield_p = ti.field(ti.i32, n_points)  # 1 if yielded in the last step
-        self.tipw_p = ti.field(float, n_points)  # weight of the point in the tip deflection, -
+        self.probe_w_p = ti.field(float, n_points)  # weight in the problem's probe sum_p w_p u_y,p, -
         # grid nodes i
         self.m_i = ti.field(float, (nx, ny))  # lumped mass, kg
-        self.mv_i = ti.Vector.field(2, float, (nx, ny))  # momentum, kg m/s
-        self.f_i = ti.Vector.field(2, float, (nx, ny))  # force, N; then acceleration, m/s^2
-        self.v_i = ti.Vector.field(2, float, (nx, ny))  # remapped velocity, m/s
-        self.free_i = ti.Vector.field(2, float, (nx, ny))  # 1 = free dof, 0 = fixed
+        self.mv_i = ti.Vector.field(DIM, float, (nx, ny))  # momentum, kg m/s
+        self.f_i = ti.Vector.field(DIM, float, (nx, ny))  # force, N; then acceleration, m/s^2
+        self.v_i = ti.Vector.field(DIM, float, (nx, ny))  # velocity the strain reads, m/s
+        self.vL_i = ti.Vector.field(DIM, float, (nx, ny))  # updated velocity v^n + dt a, m/s
+        self.free_i = ti.Vector.field(DIM, float, (nx, ny))  # 1 = free dof, 0 = fixed
         # snapshot name -> field of every point quantity that restarts need (yielding: int)
         self._point_fields = {"x0": self.x0_p, "x": self.x_p, "v": self.v_p,
                               "stress": self.sigma_p, "mass": self.M_p, "volume": self.V_p,
                               "plastic_strain": self.epsp_p, "plastic_dissipation": self.diss_p,
-                              "gravity_work": self.wg_p, "damping_dissipation": self.wd_p}
+                              "gravity_work": self.wg_p, "damping_dissipation": self.wd_p,
+                              "affine": self.C_p}
         # run bookkeeping
         self.first_bad_step = ti.field(ti.i32, ())  # first step with a non-finite or lost point
         self.bad_reason = ti.field(ti.i32, ())  # bit 1: non-finite, bit 2: point left the grid
@@ -81,11 +94,13 @@ class State:
         n = self.n_points
         required = ("x0", "x", "v", "mass", "volume")  # the rest start at zero
         for name, field in self._point_fields.items():
-            width = getattr(field, "n", None)  # components of a vector field; None for scalars
-            zeros = np.zeros((n, width) if width else n)
-            field.from_numpy(points[name] if name in required else points.get(name, zeros))
+            value = points[name] if name in required else points.get(name)
+            if value is None:
+                field.fill(0)
+            else:
+                field.from_numpy(_as_field(field, value))
         self.yield_p.from_numpy(points.get("yielding", np.zeros(n, dtype=np.int32)).astype(np.int32))
-        self.tipw_p.from_numpy(points["tip_weight"])
+        self.probe_w_p.from_numpy(points["probe_weight"])
         self.free_i.from_numpy(free_dofs)
         self.first_bad_step[None] = np.iinfo(np.int32).max
         self.bad_reason[None] = 0
@@ -93,13 +108,13 @@ class State:
     def restore(self, snap: Snapshot) -> None:
         """Set the point fields from a snapshot of the same model (checkpoint restart)."""
         for name, field in self._point_fields.items():
-            field.from_numpy(getattr(snap, name))
+            field.from_numpy(_as_field(field, getattr(snap, name)))
         self.yield_p.from_numpy(snap.yielding.astype(np.int32))
 
     # columns of the packed copy: one kernel and one transfer per snapshot, not one per field
     _COLUMNS = (("x0", 2), ("x", 2), ("v", 2), ("stress", 4), ("mass", 1), ("volume", 1),
                 ("plastic_strain", 1), ("plastic_dissipation", 1), ("gravity_work", 1),
-                ("damping_dissipation", 1), ("yielding", 1))
+                ("damping_dissipation", 1), ("yielding", 1), ("affine", 4))
 
     def snapshot(self, t: float, step: int) -> Snapshot:
         """Copy the point state to numpy."""
@@ -123,6 +138,14 @@ class State:
                              self.v_p[p][0], self.v_p[p][1], self.sigma_p[p][0], self.sigma_p[p][1],
                              self.sigma_p[p][2], self.sigma_p[p][3], self.M_p[p], self.V_p[p],
                              self.epsp_p[p], self.diss_p[p], self.wg_p[p], self.wd_p[p],
-                             ti.cast(self.yield_p[p], float)])
-            for k in ti.static(range(17)):
+                             ti.cast(self.yield_p[p], float), self.C_p[p][0, 0], self.C_p[p][0, 1],
+                             self.C_p[p][1, 0], self.C_p[p][1, 1]])
+            for k in ti.static(range(21)):
                 self._packed[p, k] = row[k]
+
+
+def _as_field(field, value: np.ndarray) -> np.ndarray:
+    """``value`` shaped for ``field`` (the affine (N, 4) columns become (N, 2, 2) matrices)."""
+    if getattr(field, "m", 1) > 1 and getattr(field, "n", 1) > 1:
+        return np.asarray(value).reshape(len(value), field.n, field.m)
+    return value

@@ -48,7 +48,7 @@ def write_json(path: Path, data: object) -> None:
 
 def history_rows(records: Iterable[Record]) -> list[list[float]]:
     """History rows, one per record, in the order of :data:`HISTORY_COLUMNS`."""
-    return [[r.t, r.totals.tip_deflection, r.totals.kinetic, r.totals.strain,
+    return [[r.t, r.totals.probe, r.totals.kinetic, r.totals.strain,
              r.totals.gravity_work, r.totals.plastic_dissipation, r.totals.damping_dissipation]
             for r in records]
 

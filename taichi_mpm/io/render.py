@@ -260,7 +260,7 @@ def _save(fig: plt.Figure, path: Path) -> None:
 def study_figure(result: dict, path: Path) -> None:
     """The plot of a verification study (see :mod:`taichi_mpm.verify.studies`)."""
     rows = result["rows"]
-    schemes = list(dict.fromkeys(r["scheme"] for r in rows))
+    schemes = list(dict.fromkeys(r["method"] for r in rows))
     name = result["study"]
     if name == "convergence":
         fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), layout="constrained", dpi=DPI)
@@ -269,7 +269,7 @@ def study_figure(result: dict, path: Path) -> None:
                   ("bending_profile_error", r"$\sigma_{xx}$ profile error at mid-span (rel. L2)"))
         for ax, (key, title) in zip(axes, panels):
             for s, scheme in enumerate(schemes):
-                mine = [r for r in rows if r["scheme"] == scheme and r["stable"]]
+                mine = [r for r in rows if r["method"] == scheme and r["stable"]]
                 h = np.array([r["cell_size"] for r in mine])
                 e = np.abs([r[key] for r in mine])
                 order = result["orders"][scheme][key]
@@ -292,7 +292,7 @@ def study_figure(result: dict, path: Path) -> None:
                      "unstable runs left out")
     elif name == "stability":
         fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained", dpi=DPI)
-        labels = [f"{r['scheme']}\nh = {r['cell_size']:g} m" for r in rows]
+        labels = [f"{r['method']}\nh = {r['cell_size']:g} m" for r in rows]
         values = [max(r["energy_error_max"], 1e-8) for r in rows]
         colours = ["tab:green" if r["bounded"] else "tab:red" for r in rows]
         ax.bar(range(len(rows)), values, color=colours)
@@ -308,7 +308,7 @@ def study_figure(result: dict, path: Path) -> None:
         values = [r["largest_stable_fraction"] or 0.0 for r in rows]
         ax.bar(range(len(rows)), values, color="tab:blue")
         ax.axhline(1.0, color="k", ls="--", lw=0.8, label="h / c")
-        ax.set_xticks(range(len(rows)), [r["scheme"] for r in rows])
+        ax.set_xticks(range(len(rows)), [r["method"] for r in rows])
         ax.set_ylabel("largest stable dt / (h / c) (-)")
         ax.set_title(f"Largest stable time step, h = {result['cell_size']:g} m, "
                      f"t = 0 to {result['t_end']:g} s", fontsize=10)

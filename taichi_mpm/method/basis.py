@@ -1,31 +1,345 @@
-"""Linear (bilinear, 4-node) shape functions on a square background grid.
+"""Shape-function bases on a square background grid: the ``basis`` axis.
 
-Written once, used by every transfer. A point at ``x`` lies in the cell whose
-lower-left node is ``base``; ``fx`` in [0, 1)^2 is its position inside that
-cell in cell units. Node ``(a, b)``, a, b in {0, 1}, of that cell has
-``Phi = w_a(fx_0) w_b(fx_1)`` with ``w_0(s) = 1 - s``, ``w_1(s) = s``.
+Every basis is a tensor product of 1-D functions. In grid units (``X = (x - origin) / h``,
+node i at X = i) a member gives, per axis, for the ``stencil`` nodes ``base .. base + S - 1``
+that a point at X talks to:
+
+- ``weights(X, lhat) -> base, w, dw``: the values S_k and the derivatives dS_k/dX;
+- ``centre(X, base, lhat) -> wc, dwc``: the two factors of the *reduced* gradient that the
+  selective, B-bar and related integration rules use instead of the gradient at the point:
+  ``G_ic = (dwc_x[a] wc_y[b], wc_x[a] dwc_y[b]) / h``;
+- ``at(Y, base, lhat) -> w, dw``: the same functions evaluated at another location Y with the
+  stencil anchored at ``base`` (for integration rules that choose their own reduced point);
+- ``first(X) -> base``: the stencil's first node.
+
+``lhat`` is the GIMP particle half-width in cells, 1 / (2 points_per_cell); the other bases
+ignore it. The 2-D value is ``N = w_x[a] w_y[b]``, the gradient ``(dw_x[a] w_y[b],
+w_x[a] dw_y[b]) / h``.
+
+What "the cell centre" means for each basis (README, "The method axes"):
+
+- ``linear``: the centre of the cell holding the point, as in the paper (G_ic of the bilinear
+  cell: ``wc = 1/2``, ``dwc = dS(x_p)``, which is constant in the cell).
+- ``gimp``: GeoTaichi's centre factor: the derivative stays the particle-domain average
+  dS/dX(x_p), the cross factor is the domain average of the linear cell-centre value, 1/2 times
+  the fraction of the particle domain inside the node's support. For a point well inside one
+  cell it is the linear G_ic; a domain straddling two cells blends the two cells' values.
+- B-splines: what G_ic is for the bilinear cell, the gradient at the point of the *reduced*
+  Gauss rule of the point's element (one point per direction below the full rule), generalised
+  to degree p: the p-point Gauss rule of the knot span holding the point, and of its points the
+  one nearest the particle. For p = 1 that is the cell centre, the paper's scheme.
+  ``bspline2`` (knot spans centred on the nodes): the 2-point rule of the span around the
+  nearest node, the Gauss point on the particle's side. ``bspline3`` (knot spans = cells): the
+  3-point rule of the cell, the nearest of its centre and the two points -+ sqrt(3/5)/2 cells
+  from it. A single point per span (the span centre) would leave the cubic spline's shear with
+  zero-energy modes (layers sliding with zero shear at every cell centre; measured: the
+  paper's elastic beam twice too soft), the quadratic's with one.
+
+Walls: a clamped grid line (node index ``lo`` or ``hi`` on an axis) is made exact by odd
+reflection (:func:`reflect`): the functions of the ghost nodes beyond the wall are folded onto
+their mirror nodes with a minus sign and twice onto the wall node. The folded basis keeps the
+partition of unity and the reproduction of linear fields with the nodes' own coordinates, is
+non-negative on the material side, and only the wall node is non-zero on the wall itself, so
+a fixed wall node makes the velocity there exactly zero whatever the stencil width. The
+linear basis never reaches beyond a wall and needs no fold.
 """
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import taichi as ti
 
-STENCIL = 2  # nodes per direction that a point talks to
+from .axis import Axis
 
-CELL_CENTRE = (0.5, 0.5)  # fx of the cell centre, where G_ic is taken
+
+@dataclass(frozen=True)
+class Basis:
+    """One shape-function family (see the module docstring for the function contract)."""
+
+    label: str
+    help: str
+    stencil: int  # nodes per direction a point talks to
+    margin_cells: int  # empty cells the grid needs beyond the body on every side
+    weights: Callable
+    centre: Callable
+    at: Callable
+    first: Callable
+    reaches_past_walls: bool  # the stencil of a point inside a wall can hold ghost nodes
+    # APIC: True when D_p = sum_i N_ip (x_i - x_p)(x_i - x_p)^T is invertible everywhere and the
+    # affine velocity is B_p D_p^-1 (Jiang et al. 2015); False: use sum_i v_i (x) grad N_ip
+    apic_inertia: bool
+
+
+BASES: Axis[Basis] = Axis("basis")
+
+
+# ----- linear (bilinear cells): the paper's -----
+@ti.func
+def _linear_first(X):
+    return ti.floor(X, ti.i32)
 
 
 @ti.func
-def locate(x, origin, inv_h):
-    """Lower-left node index of the cell holding ``x`` and the local coordinate fx."""
-    X = (x - origin) * inv_h
+def _linear_weights(X, lhat):
     base = ti.floor(X, ti.i32)
-    return base, X - base
+    f = X - base
+    return base, ti.Vector([1.0 - f, f]), ti.Vector([-1.0, 1.0])
 
 
 @ti.func
-def weight_and_gradient(fx, a, b, inv_h):
-    """Phi_i and grad Phi_i (1/m) of node (a, b), a, b in {0, 1}, of the cell at local
-    coordinate fx: w_a(s) = a s + (1 - a)(1 - s), w_a'(s) = 2a - 1 (folds to constants
-    when a, b are compile-time)."""
-    wx = a * fx[0] + (1 - a) * (1.0 - fx[0])
-    wy = b * fx[1] + (1 - b) * (1.0 - fx[1])
-    return wx * wy, ti.Vector([(2 * a - 1) * wy, wx * (2 * b - 1)]) * inv_h
+def _linear_centre(X, base, lhat):
+    return ti.Vector([0.5, 0.5]), ti.Vector([-1.0, 1.0])
+
+
+@ti.func
+def _linear_at(Y, base, lhat):
+    f = Y - base
+    return ti.Vector([1.0 - f, f]), ti.Vector([-1.0, 1.0])
+
+
+# ----- uGIMP (Bardenhagen & Kober 2004), particle half-width lhat cells -----
+@ti.func
+def _gimp_1d(xi, l):
+    """S, dS/dxi and the centre factor c of the node at distance xi (cells)."""
+    a = ti.abs(xi)
+    w, dw, c = 0.0, 0.0, 0.0
+    if a < l:
+        w = 1.0 - (xi * xi + l * l) / (2.0 * l)
+        dw = -xi / l
+        c = 0.5
+    elif a < 1.0 - l:
+        w = 1.0 - a
+        dw = -ti.math.sign(xi)
+        c = 0.5
+    elif a < 1.0 + l:
+        r = 1.0 + l - a
+        w = r * r / (4.0 * l)
+        dw = -ti.math.sign(xi) * r / (2.0 * l)
+        c = r / (4.0 * l)
+    return w, dw, c
+
+
+@ti.func
+def _gimp_first(X):
+    return ti.floor(X + 0.5, ti.i32) - 1
+
+
+@ti.func
+def _gimp_eval(Y, base, lhat):
+    w = ti.Vector.zero(float, 3)
+    dw = ti.Vector.zero(float, 3)
+    c = ti.Vector.zero(float, 3)
+    for k in ti.static(range(3)):
+        w[k], dw[k], c[k] = _gimp_1d(Y - (base + k), lhat)
+    return w, dw, c
+
+
+@ti.func
+def _gimp_weights(X, lhat):
+    base = _gimp_first(X)
+    w, dw, _ = _gimp_eval(X, base, lhat)
+    return base, w, dw
+
+
+@ti.func
+def _gimp_centre(X, base, lhat):
+    _, dw, c = _gimp_eval(X, base, lhat)
+    return c, dw
+
+
+@ti.func
+def _gimp_at(Y, base, lhat):
+    w, dw, _ = _gimp_eval(Y, base, lhat)
+    return w, dw
+
+
+# ----- quadratic B-spline (nodes at cell corners, knot spans centred on nodes) -----
+@ti.func
+def _bspline2_1d(xi):
+    a = ti.abs(xi)
+    w, dw = 0.0, 0.0
+    if a < 0.5:
+        w = 0.75 - xi * xi
+        dw = -2.0 * xi
+    elif a < 1.5:
+        w = 0.5 * (1.5 - a) ** 2
+        dw = -ti.math.sign(xi) * (1.5 - a)
+    return w, dw
+
+
+@ti.func
+def _bspline2_first(X):
+    return ti.floor(X - 0.5, ti.i32)
+
+
+@ti.func
+def _bspline2_weights(X, lhat):
+    base = ti.floor(X - 0.5, ti.i32)
+    f = X - base  # in [0.5, 1.5)
+    w = ti.Vector([0.5 * (1.5 - f) ** 2, 0.75 - (f - 1.0) ** 2, 0.5 * (f - 0.5) ** 2])
+    dw = ti.Vector([f - 1.5, -2.0 * (f - 1.0), f - 0.5])
+    return base, w, dw
+
+
+GAUSS2 = 0.5 / 3.0 ** 0.5  # 2-point Gauss rule on a unit span: centre -+ this
+GAUSS3 = 0.5 * 0.6 ** 0.5  # 3-point Gauss rule on a unit span: centre, centre -+ this
+
+
+@ti.func
+def _bspline2_at(Y, base, lhat):
+    w = ti.Vector.zero(float, 3)
+    dw = ti.Vector.zero(float, 3)
+    for k in ti.static(range(3)):
+        w[k], dw[k] = _bspline2_1d(Y - (base + k))
+    return w, dw
+
+
+@ti.func
+def _bspline2_centre(X, base, lhat):
+    # the span holding X is centred on the node base + 1; its reduced (2-point) Gauss rule
+    # has points at the centre -+ GAUSS2: take the one on X's side
+    c = base + 1.0
+    return _bspline2_at(c + ti.select(X >= c, GAUSS2, -GAUSS2), base, lhat)
+
+
+# ----- cubic B-spline (knot spans are the cells) -----
+@ti.func
+def _bspline3_1d(xi):
+    a = ti.abs(xi)
+    w, dw = 0.0, 0.0
+    if a < 1.0:
+        w = 0.5 * a ** 3 - a * a + 2.0 / 3.0
+        dw = (1.5 * a - 2.0) * xi
+    elif a < 2.0:
+        w = (2.0 - a) ** 3 / 6.0
+        dw = -ti.math.sign(xi) * 0.5 * (2.0 - a) ** 2
+    return w, dw
+
+
+@ti.func
+def _bspline3_first(X):
+    return ti.floor(X, ti.i32) - 1
+
+
+@ti.func
+def _bspline3_weights(X, lhat):
+    base = ti.floor(X, ti.i32) - 1
+    f = X - base  # in [1, 2): distances f, f - 1, 2 - f, 3 - f to the four nodes
+    d1 = f - 1.0
+    d2 = 2.0 - f
+    w = ti.Vector([(2.0 - f) ** 3 / 6.0, 0.5 * d1 ** 3 - d1 * d1 + 2.0 / 3.0,
+                   0.5 * d2 ** 3 - d2 * d2 + 2.0 / 3.0, (f - 1.0) ** 3 / 6.0])
+    dw = ti.Vector([-0.5 * (2.0 - f) ** 2, (1.5 * d1 - 2.0) * d1,
+                    -(1.5 * d2 - 2.0) * d2, 0.5 * (f - 1.0) ** 2])
+    return base, w, dw
+
+
+@ti.func
+def _bspline3_at(Y, base, lhat):
+    w = ti.Vector.zero(float, 4)
+    dw = ti.Vector.zero(float, 4)
+    for k in ti.static(range(4)):
+        w[k], dw[k] = _bspline3_1d(Y - (base + k))
+    return w, dw
+
+
+@ti.func
+def _bspline3_centre(X, base, lhat):
+    # the span holding X is the cell [base + 1, base + 2]; its reduced (3-point) Gauss rule has
+    # points at the centre and the centre -+ GAUSS3: take the one nearest X
+    c = base + 1.5
+    Y = c
+    if X - c > 0.5 * GAUSS3:
+        Y = c + GAUSS3
+    elif c - X > 0.5 * GAUSS3:
+        Y = c - GAUSS3
+    return _bspline3_at(Y, base, lhat)
+
+
+LINEAR = BASES.register(Basis(
+    "linear", "bilinear cells (the paper's): 2x2 nodes, gradients jump at cell edges",
+    stencil=2, margin_cells=1, weights=_linear_weights, centre=_linear_centre, at=_linear_at,
+    first=_linear_first, reaches_past_walls=False, apic_inertia=False))
+GIMP = BASES.register(Basis(
+    "gimp", "uniform GIMP (Bardenhagen & Kober 2004), half-width h / (2 points_per_cell): 3x3 nodes",
+    stencil=3, margin_cells=2, weights=_gimp_weights, centre=_gimp_centre, at=_gimp_at,
+    first=_gimp_first, reaches_past_walls=True, apic_inertia=False))
+BSPLINE2 = BASES.register(Basis(
+    "bspline2", "quadratic B-spline (Steffen, Kirby & Berzins 2008): 3x3 nodes, C1",
+    stencil=3, margin_cells=2, weights=_bspline2_weights, centre=_bspline2_centre,
+    at=_bspline2_at, first=_bspline2_first, reaches_past_walls=True, apic_inertia=True))
+BSPLINE3 = BASES.register(Basis(
+    "bspline3", "cubic B-spline (Steffen, Kirby & Berzins 2008): 4x4 nodes, C2",
+    stencil=4, margin_cells=2, weights=_bspline3_weights, centre=_bspline3_centre,
+    at=_bspline3_at, first=_bspline3_first, reaches_past_walls=True, apic_inertia=True))
+
+
+NO_WALL = -(1 << 30)  # wall index meaning "no wall on this side"
+
+
+@ti.func
+def reflect(base, w, lo: ti.template(), hi: ti.template()):
+    """Odd reflection of the 1-D functions ``w`` of the stencil at ``base`` about the walls at
+    node indices ``lo`` and ``hi`` (NO_WALL: no wall on that side).
+
+    A ghost node g beyond a wall w (g < lo or g > hi) gives its function to its mirror
+    2w - g with a minus sign and twice to the wall node: ``N~_j = N_j - N_(2w-j)``,
+    ``N~_w = N_w + 2 sum_g N_g``, ``N~_g = 0``. Linear in ``w``, so it applies to values,
+    derivatives and centre factors alike. Every basis here starts its stencil at most one node
+    before the point's cell (base >= floor(X) - 1), so a point on the material side of a wall
+    has at most one ghost node, the stencil's first (or last), whose wall and mirror are the
+    next two: the fold is three static updates.
+    """
+    S = ti.static(w.n)
+    out = w
+    if ti.static(lo != NO_WALL):
+        if base == lo - 1:
+            out[2] -= w[0]
+            out[1] += 2.0 * w[0]
+            out[0] = 0.0
+    if ti.static(hi != NO_WALL):
+        if base + S - 1 == hi + 1:
+            out[S - 3] -= w[S - 1]
+            out[S - 2] += 2.0 * w[S - 1]
+            out[S - 1] = 0.0
+    return out
+
+
+@ti.func
+def tabulate(basis: ti.template(), rule: ti.template(), X, lhat, walls: ti.template(),
+             has_wall: ti.template()):
+    """The stencil of a point at grid coordinate X (a vector): its first node and the 1-D
+    factors W, rows w_x, dw_x, w_y, dw_y at the point, then the reduced-gradient factors
+    wc_x, dwc_x, wc_y, dwc_y of the integration ``rule`` (zero when the rule reads none),
+    folded at the walls ``walls[d] = (lo, hi)`` of the axes with ``has_wall[d]``."""
+    S = ti.static(basis.stencil)
+    D = ti.static(X.n)
+    W = ti.Matrix.zero(float, 8, S)
+    first = ti.Vector.zero(ti.i32, D)
+    for d in ti.static(range(D)):
+        b, w, dw = basis.weights(X[d], lhat)
+        for k in ti.static(range(S)):
+            W[2 * d, k] = w[k]
+            W[2 * d + 1, k] = dw[k]
+        first[d] = b
+    Y = X
+    if ti.static(rule.has_reduced_point):
+        Y = rule.reduced_point(X, first)
+    for d in ti.static(range(D)):
+        if ti.static(rule.uses_centre):
+            wc, dwc = ti.Vector.zero(float, S), ti.Vector.zero(float, S)
+            if ti.static(rule.has_reduced_point):
+                wc, dwc = basis.at(Y[d], first[d], lhat)
+            else:
+                wc, dwc = basis.centre(X[d], first[d], lhat)
+            for k in ti.static(range(S)):
+                W[4 + 2 * d, k] = wc[k]
+                W[5 + 2 * d, k] = dwc[k]
+        if ti.static(basis.reaches_past_walls and has_wall[d]):
+            lo, hi = ti.static(walls[d])
+            for r in ti.static((2 * d, 2 * d + 1, 4 + 2 * d, 5 + 2 * d)):
+                if ti.static(r < 4 or rule.uses_centre):
+                    row = reflect(first[d], ti.Vector([W[r, k] for k in ti.static(range(S))]), lo, hi)
+                    for k in ti.static(range(S)):
+                        W[r, k] = row[k]
+    return first, W

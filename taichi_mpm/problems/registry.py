@@ -1,5 +1,5 @@
 """Named problems: each is a :class:`~taichi_mpm.config.Config`; one builder turns
-any config into a ready :class:`~taichi_mpm.engine.solver.Solver`.
+any config and method into a ready :class:`~taichi_mpm.engine.solver.Solver`.
 
 The body is the rectangle [0, length] x [0, height], seeded with
 ``points_per_cell`` x ``points_per_cell`` points per cell at the regular
@@ -15,9 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config, ConfigError, Support, suggest
-from ..method.integration import Scheme
 from ..engine.solver import KernelPath, Solver
 from ..engine.state import GridSpec, State
+from ..method import Method
+from ..method.integration import Integration
+from .loads import GravityRamp
 
 
 @dataclass(frozen=True)
@@ -66,17 +68,19 @@ def get_scenario(name: str) -> Scenario:
 
 
 def grid_spec(config: Config) -> GridSpec:
-    """Background grid covering the body plus ``grid_margin`` on every side."""
+    """Background grid covering the body plus ``grid_margin`` on every side; a clamped left
+    edge is a wall at x = 0 (node index ``margin_cells``)."""
     h = config.cell_size
     margin_cells = math.ceil(config.grid_margin / h - 1e-9)
     cells_x = round(config.length / h) + 2 * margin_cells
     cells_y = round(config.height / h) + 2 * margin_cells
+    walls = ((margin_cells if config.support is Support.CLAMPED_LEFT else None, None), (None, None))
     return GridSpec(origin=(-margin_cells * h, -margin_cells * h), cell_size=h,
-                    shape=(cells_x + 1, cells_y + 1))
+                    shape=(cells_x + 1, cells_y + 1), walls=walls)
 
 
 def seed_points(config: Config) -> dict[str, np.ndarray]:
-    """Initial point arrays: x0, x, v, mass, volume, tip_weight."""
+    """Initial point arrays: x0, x, v, mass, volume, probe_weight (the tip deflection)."""
     h = config.cell_size
     n = config.points_per_cell
     cx, cy = round(config.length / h), round(config.height / h)
@@ -88,7 +92,7 @@ def seed_points(config: Config) -> dict[str, np.ndarray]:
     volume = np.full(len(x0), (h / n) ** 2)
     v = np.tile([config.initial_velocity_x, config.initial_velocity_y], (len(x0), 1))
     return {"x0": x0, "x": x0.copy(), "v": v.astype(float), "mass": config.density * volume,
-            "volume": volume, "tip_weight": tip_weights(x0, config)}
+            "volume": volume, "probe_weight": tip_weights(x0, config)}
 
 
 def tip_weights(x0: np.ndarray, config: Config) -> np.ndarray:
@@ -122,15 +126,31 @@ def free_dofs(config: Config, grid: GridSpec) -> np.ndarray:
     return free
 
 
-def build_solver(config: Config, scheme: Scheme, path: KernelPath | None = None,
+def check_method(config: Config, method: Method) -> None:
+    """One-line :class:`ConfigError` when ``config`` cannot carry ``method``."""
+    need = method.basis.margin_cells * config.cell_size
+    if config.grid_margin < need - 1e-12 * need:
+        raise ConfigError(f"parameter 'grid_margin' = {config.grid_margin!r} is out of range for "
+                          f"basis '{method.basis.label}': must be >= {method.basis.margin_cells} "
+                          f"cells = {need!r} m so every point's stencil stays on the grid")
+
+
+def build_solver(config: Config, method: Method | Integration | None = None, path: KernelPath | None = None,
                  dt: float | None = None) -> Solver:
-    """Allocate fields for ``config``, seed the points and return a solver at t = 0.
+    """Allocate fields for ``config``, seed the points and return a solver of ``method``
+    (default: the all-default method) at t = 0.
 
     ``path`` forces the kernel path (None: automatic); ``dt`` overrides the validated time
     step, for stability studies only. Requires ``ti.init`` to have been called.
     """
+    if method is None:
+        method = Method()
+    elif isinstance(method, Integration):  # an integration rule alone: the default other axes
+        method = Method(integration=method)
+    check_method(config, method)
     grid = grid_spec(config)
     points = seed_points(config)
     state = State(len(points["x0"]), grid)
     state.load(points, free_dofs(config, grid))
-    return Solver(config, scheme, state, path=path, dt=dt)
+    return Solver(config, method, state, GravityRamp(config.gravity, config.ramp_time),
+                  path=path, dt=dt)

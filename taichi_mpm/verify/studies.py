@@ -23,7 +23,8 @@ from ..engine.driver import simulate
 from .fem import PlaneModel
 from .reference import Cantilever
 from ..problems.registry import build_solver, get_scenario
-from ..method.integration import Scheme
+from ..method import Method
+from ..method.integration import INTEGRATIONS
 
 log = logging.getLogger(__name__)
 
@@ -35,9 +36,9 @@ TIMESTEP_TOLERANCE = 0.01  # bisection stops when the bracket is this narrow
 STABLE_ENERGY_ERROR = 0.01  # |balance error| / work of gravity that a stable run stays under
 
 
-def _run(config: Config, scheme: Scheme, dt: float | None = None) -> dict:
+def _run(config: Config, method: Method, dt: float | None = None) -> dict:
     """Run to t_end; the final totals, snapshot, failure and the history."""
-    solver = build_solver(config, scheme, dt=dt)
+    solver = build_solver(config, method, dt=dt)
     solver.compile()
     start = time.perf_counter()
     records = [dataclasses.replace(r, snapshot=None) for r in simulate(solver)]
@@ -46,6 +47,11 @@ def _run(config: Config, scheme: Scheme, dt: float | None = None) -> dict:
     return {"records": records, "totals": last.totals, "failure": last.failure,
             "snapshot": solver.snapshot(), "wall_time_s": wall, "n_points": solver.state.n_points,
             "dt": solver.dt}
+
+
+def rules() -> tuple[Method, ...]:
+    """The default study methods: every integration rule on the default axes."""
+    return tuple(Method(integration=rule) for rule in INTEGRATIONS)
 
 
 def fitted_order(h: Sequence[float], err: Sequence[float]) -> float:
@@ -58,23 +64,23 @@ def fitted_order(h: Sequence[float], err: Sequence[float]) -> float:
 
 
 def convergence(cell_sizes: Sequence[float] = CONVERGENCE_CELL_SIZES,
-                schemes: Sequence[Scheme] = tuple(Scheme),
+                methods: Sequence[Method] | None = None,
                 base: Config | None = None) -> dict:
-    """Quasi-static cantilever at each cell size and scheme against the static references."""
+    """Quasi-static cantilever at each cell size and method against the static references."""
     base = base or get_scenario("cantilever-quasistatic").config
     beam = Cantilever.from_config(base)
     fe_tip = PlaneModel(base).tip_deflection_static()
     rows = []
-    for scheme in schemes:
+    for method in methods or rules():
         for h in cell_sizes:
-            run = _run(base.replace(cell_size=h), scheme)
+            run = _run(base.replace(cell_size=h), method)
             snap, tot = run["snapshot"], run["totals"]
             stable = run["failure"] is None
-            row = {"scheme": scheme.label, "cell_size": h, "n_points": run["n_points"],
+            row = {"method": method.label, "cell_size": h, "n_points": run["n_points"],
                    "stable": stable, "wall_time_s": run["wall_time_s"],
-                   "tip_deflection": tot.tip_deflection if stable else math.nan,
-                   "tip_error_fe": (tot.tip_deflection / fe_tip - 1) if stable else math.nan,
-                   "tip_error_timoshenko": ((tot.tip_deflection / beam.tip_deflection_timoshenko() - 1)
+                   "tip_deflection": tot.probe if stable else math.nan,
+                   "tip_error_fe": (tot.probe / fe_tip - 1) if stable else math.nan,
+                   "tip_error_timoshenko": ((tot.probe / beam.tip_deflection_timoshenko() - 1)
                                             if stable else math.nan)}
             if stable:
                 row.update(profile_errors(snap, beam, h))
@@ -84,13 +90,13 @@ def convergence(cell_sizes: Sequence[float] = CONVERGENCE_CELL_SIZES,
             else:
                 row["failure"] = run["failure"][1]
                 row["failure_t"] = run["failure"][0] * run["dt"]
-            log.info("convergence %s h=%g: %s", scheme.label, h, row)
+            log.info("convergence %s h=%g: %s", method.label, h, row)
             rows.append(row)
     orders = {}
-    for scheme in schemes:
-        mine = [r for r in rows if r["scheme"] == scheme.label and r["stable"]]
+    for method in methods or rules():
+        mine = [r for r in rows if r["method"] == method.label and r["stable"]]
         hs = [r["cell_size"] for r in mine]
-        orders[scheme.label] = {
+        orders[method.label] = {
             key: fitted_order(hs, [r[key] for r in mine])
             for key in ("tip_error_fe", "shear_profile_error", "bending_profile_error")}
     return {"study": "convergence", "scenario": "cantilever-quasistatic",
@@ -99,20 +105,20 @@ def convergence(cell_sizes: Sequence[float] = CONVERGENCE_CELL_SIZES,
 
 
 def stability(cell_sizes: Sequence[float] = STABILITY_CELL_SIZES,
-              schemes: Sequence[Scheme] = tuple(Scheme), t_end: float = STABILITY_END,
+              methods: Sequence[Method] | None = None, t_end: float = STABILITY_END,
               base: Config | None = None) -> dict:
-    """Undamped elastic cantilever run long: does each scheme stay bounded?"""
+    """Undamped elastic cantilever run long: does each method stay bounded?"""
     base = (base or get_scenario("cantilever-elastic").config).replace(t_end=t_end)
     rows = []
-    for scheme in schemes:
+    for method in methods or rules():
         for h in cell_sizes:
-            run = _run(base.replace(cell_size=h), scheme)
+            run = _run(base.replace(cell_size=h), method)
             recs = run["records"]
             work = max(max(r.totals.gravity_work for r in recs), 1e-30)
             err = np.array([abs(r.totals.balance_error) / work for r in recs[1:]])
             snap = run["snapshot"]
             bounded = run["failure"] is None and float(err.max()) < STABLE_ENERGY_ERROR
-            rows.append({"scheme": scheme.label, "cell_size": h, "t_end": t_end,
+            rows.append({"method": method.label, "cell_size": h, "t_end": t_end,
                          "t_reached": recs[-1].t, "bounded": bounded,
                          "failure": run["failure"][1] if run["failure"] else None,
                          "max_abs_stress": float(np.abs(snap.stress).max()),
@@ -120,43 +126,43 @@ def stability(cell_sizes: Sequence[float] = STABILITY_CELL_SIZES,
                          "energy_error_end": float(err[-1]),
                          "points_off_grid": bool(run["failure"] and "left the grid" in run["failure"][1]),
                          "wall_time_s": run["wall_time_s"]})
-            log.info("stability %s h=%g: %s", scheme.label, h, rows[-1])
+            log.info("stability %s h=%g: %s", method.label, h, rows[-1])
     return {"study": "stability", "scenario": "cantilever-elastic", "rows": rows,
             "criterion": f"no failure and |balance error| < {STABLE_ENERGY_ERROR:g} of the "
                          f"largest work of gravity at every output up to t = {t_end:g} s"}
 
 
-def is_stable(config: Config, scheme: Scheme, fraction: float) -> bool:
-    """Does ``scheme`` run ``config`` to t_end with dt = fraction * h/c without failure and
+def is_stable(config: Config, method: Method, fraction: float) -> bool:
+    """Does ``method`` run ``config`` to t_end with dt = fraction * h/c without failure and
     with |balance error| below STABLE_ENERGY_ERROR of the work of gravity?"""
-    run = _run(config, scheme, dt=fraction * config.critical_dt)
+    run = _run(config, method, dt=fraction * config.critical_dt)
     if run["failure"] is not None:
         return False
     tot = run["totals"]
     return abs(tot.balance_error) < STABLE_ENERGY_ERROR * tot.gravity_work
 
 
-def timestep(schemes: Sequence[Scheme] = tuple(Scheme), cell_size: float = 0.5,
+def timestep(methods: Sequence[Method] | None = None, cell_size: float = 0.5,
              base: Config | None = None, bracket: tuple[float, float] = TIMESTEP_BRACKET) -> dict:
-    """Largest stable dt / (h/c) per scheme, by bisection on the undamped paper problem."""
+    """Largest stable dt / (h/c) per method, by bisection on the undamped paper problem."""
     base = (base or get_scenario("cantilever-elastic").config).replace(cell_size=cell_size)
     rows = []
-    for scheme in schemes:
+    for method in methods or rules():
         lo, hi = bracket
-        if not is_stable(base, scheme, lo):
-            rows.append({"scheme": scheme.label, "largest_stable_fraction": None,
+        if not is_stable(base, method, lo):
+            rows.append({"method": method.label, "largest_stable_fraction": None,
                          "note": f"unstable already at {lo}"})
             continue
-        if is_stable(base, scheme, hi):
-            rows.append({"scheme": scheme.label, "largest_stable_fraction": hi,
+        if is_stable(base, method, hi):
+            rows.append({"method": method.label, "largest_stable_fraction": hi,
                          "note": f"stable at the top of the bracket ({hi})"})
             continue
         while hi - lo > TIMESTEP_TOLERANCE:
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if is_stable(base, scheme, mid) else (lo, mid)
-        rows.append({"scheme": scheme.label, "largest_stable_fraction": lo,
+            lo, hi = (mid, hi) if is_stable(base, method, mid) else (lo, mid)
+        rows.append({"method": method.label, "largest_stable_fraction": lo,
                      "first_unstable_fraction": hi})
-        log.info("timestep %s: %s", scheme.label, rows[-1])
+        log.info("timestep %s: %s", method.label, rows[-1])
     return {"study": "timestep", "scenario": "cantilever-elastic", "cell_size": cell_size,
             "t_end": base.t_end, "rows": rows,
             "criterion": f"no failure and |balance error| < {STABLE_ENERGY_ERROR:g} of the work "
@@ -178,10 +184,10 @@ def markdown(result: dict) -> str:
     lines += ["| " + " | ".join(fmt(r.get(k, "")) for k in keys) + " |" for r in rows]
     if "orders" in result:
         lines += ["", "Fitted orders (slope of log error against log h):", "",
-                  "| scheme | tip deflection vs FE | shear profile | bending profile |",
+                  "| method | tip deflection vs FE | shear profile | bending profile |",
                   "|---|---|---|---|"]
-        for scheme, o in result["orders"].items():
-            lines.append(f"| {scheme} | {fmt(o['tip_error_fe'])} | {fmt(o['shear_profile_error'])} "
+        for label, o in result["orders"].items():
+            lines.append(f"| {label} | {fmt(o['tip_error_fe'])} | {fmt(o['shear_profile_error'])} "
                          f"| {fmt(o['bending_profile_error'])} |")
     if "criterion" in result:
         lines += ["", f"Criterion: {result['criterion']}."]

@@ -1,0 +1,81 @@
+"""Your own method members, without editing the package.
+
+A plugin is a Python file that builds members and registers them on their axis::
+
+    import taichi as ti
+    from taichi_mpm.method.plugins import Integration, register
+
+    @ti.func
+    def my_point(X, base):   # per-axis grid coordinate of the reduced point
+        return ti.floor(X) + 0.5
+
+    register(Integration("my-rule", "shear strain at my point", shear_strain_at_centre=True,
+                         shear_force_at_centre=True, reduced_point=my_point))
+
+``taichi-mpm run|compare|study --plugin my_rule.py`` loads it before the methods are parsed, so
+``--methods standard,my-rule,bspline2+my-rule`` works. Installed packages can instead declare
+an entry point in the group ``taichi_mpm.plugins`` (any object; importing its module registers
+the members), loaded by :func:`load_entry_points`.
+"""
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+from .basis import BASES, Basis
+from .integration import INTEGRATIONS, Integration
+from .transfer import TRANSFERS, Transfer
+from .update import UPDATES, Update
+
+_AXIS_OF_TYPE = {Basis: BASES, Integration: INTEGRATIONS, Transfer: TRANSFERS, Update: UPDATES}
+_loaded: dict[str, object] = {}
+
+
+class PluginError(RuntimeError):
+    """A plugin file could not be loaded."""
+
+
+def register(member):
+    """Register a :class:`Basis`, :class:`Integration`, :class:`Transfer` or :class:`Update`."""
+    axis = _AXIS_OF_TYPE.get(type(member))
+    if axis is None:
+        raise TypeError(f"cannot register {member!r}: expected one of "
+                        f"{', '.join(t.__name__ for t in _AXIS_OF_TYPE)}")
+    return axis.register(member)
+
+
+def load_plugin(path: str | Path) -> None:
+    """Execute the plugin file at ``path`` once (it registers its members)."""
+    path = Path(path)
+    key = str(path.resolve())
+    if key in _loaded:
+        return
+    if not path.is_file():
+        raise PluginError(f"--plugin '{path}': no such file")
+    name = f"taichi_mpm_plugin_{len(_loaded)}_{path.stem}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise PluginError(f"--plugin '{path}': not a Python file")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # a user's file: report it in one line
+        del sys.modules[name]
+        raise PluginError(f"--plugin '{path}' failed: {type(exc).__name__}: {exc}") from None
+    _loaded[key] = module
+
+
+def load_entry_points() -> None:
+    """Import every installed ``taichi_mpm.plugins`` entry point."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="taichi_mpm.plugins"):
+        if ep.value not in _loaded:
+            ep.load()
+            _loaded[ep.value] = ep
+
+
+__all__ = ["Basis", "Integration", "PluginError", "Transfer", "Update", "load_entry_points",
+           "load_plugin", "register"]

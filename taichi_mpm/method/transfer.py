@@ -1,0 +1,45 @@
+"""Grid-to-point velocity transfers (``transfer``).
+
+- ``flip`` (the default): v_p += dt sum_i N_ip a_i (the grid's acceleration, no dissipation).
+- ``pic``: v_p = sum_i N_ip v_i^L (the grid's velocity; dissipative, filters noise).
+- ``blend``: ``flip_fraction`` of FLIP plus the rest of PIC (0.99 is common; Karamelo).
+- ``apic``: affine PIC (Jiang et al. 2015): v_p = sum_i N_ip v_i^L and an affine velocity C_p
+  carried by the point and added back in every projection to the grid,
+  m_i v_i += N_ip M_p (v_p + C_p (x_i - x_p)). For the B-splines C_p = B_p D_p^-1 with
+  B_p = sum_i N_ip v_i^L (x) (x_i - x_p) and the inertia D_p = sum_i N_ip (x_i - x_p)(x_i - x_p)^T
+  (h^2/4 for the quadratic, h^2/3 for the cubic spline inside the grid; computed per point, so
+  it stays right at folded walls). For linear and GIMP D_p is singular at nodes (linear: D_xx =
+  h^2 f (1 - f)), so C_p = sum_i v_i^L (x) grad N_ip, the velocity gradient, which equals
+  B_p D_p^-1 wherever the latter exists for linear fields (the TPIC form, Nakamura et al. 2023).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .axis import Axis
+
+
+@dataclass(frozen=True)
+class Transfer:
+    """How the point velocity is rebuilt from the grid."""
+
+    label: str
+    help: str
+    flip_fraction: float | None  # FLIP share (1 FLIP, 0 PIC); None: the config's flip_fraction
+    affine: bool = False  # carry C_p (APIC)
+
+    @property
+    def pure_flip(self) -> bool:
+        """True for plain FLIP (no grid velocity needed for the transfer)."""
+        return self.flip_fraction == 1.0 and not self.affine
+
+
+TRANSFERS: Axis[Transfer] = Axis("transfer")
+
+FLIP = TRANSFERS.register(Transfer("flip", "FLIP: points add the grid's acceleration", 1.0))
+PIC = TRANSFERS.register(Transfer("pic", "PIC: points take the grid's velocity", 0.0))
+BLEND = TRANSFERS.register(Transfer(
+    "blend", "FLIP/PIC blend: flip_fraction of FLIP, the rest PIC", None))
+APIC = TRANSFERS.register(Transfer(
+    "apic", "affine PIC (Jiang et al. 2015): grid velocity plus a carried affine field", 0.0,
+    affine=True))

@@ -1,0 +1,60 @@
+"""Update orders: when the stress is updated relative to the grid update (``update``).
+
+Notation: v_i^n = sum_p N_ip M_p v_p / m_i (the grid velocity from the points),
+v_i^L = v_i^n + dt a_i (the updated, Lagrangian grid velocity), v_i^R = the remapped velocity
+(the updated point momenta projected to the grid again). Fixed dofs are zeroed on every one.
+
+- ``musl`` (the default; METHOD.md section 2, Sulsky et al. 1995's modified USL): strain from
+  v^R; points moved with v^R too, as METHOD.md step 7 writes it.
+- ``musl-unremapped``: the same strain from v^R, but points moved with v^L, as Sulsky et al.
+  (1995) and most codes do it.
+- ``usl`` (update stress last): strain and motion from v^L, no remap.
+- ``usf`` (update stress first; Bardenhagen 2002): strain from v^n before the internal force
+  is formed, then the grid update and the motion with v^L.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .axis import Axis
+
+
+@dataclass(frozen=True)
+class Update:
+    """Which grid velocity the strain and the positions use (see the module docstring)."""
+
+    label: str
+    help: str
+    strain_from: str  # "start" (v^n, before the force), "updated" (v^L), "remapped" (v^R)
+    move_with: str  # "updated" (v^L) or "remapped" (v^R)
+
+    @property
+    def strain_from_updated(self) -> bool:
+        """True when the strain reads v^L."""
+        return self.strain_from == "updated"
+
+    @property
+    def moves_with_updated(self) -> bool:
+        """True when the points move with v^L."""
+        return self.move_with == "updated"
+
+    @property
+    def remaps(self) -> bool:
+        """True when the updated point momenta are projected back to the grid."""
+        return self.strain_from == "remapped"
+
+
+UPDATES: Axis[Update] = Axis("update")
+
+MUSL = UPDATES.register(Update(
+    "musl", "modified USL: strain and motion from the remapped grid velocity (METHOD.md)",
+    strain_from="remapped", move_with="remapped"))
+MUSL_UNREMAPPED = UPDATES.register(Update(
+    "musl-unremapped", "modified USL, points moved with the unremapped grid velocity "
+    "(Sulsky et al. 1995)", strain_from="remapped", move_with="updated"))
+USL = UPDATES.register(Update(
+    "usl", "update stress last: strain and motion from the updated grid velocity, no remap",
+    strain_from="updated", move_with="updated"))
+USF = UPDATES.register(Update(
+    "usf", "update stress first: strain from the grid velocity before the force (Bardenhagen 2002)",
+    strain_from="start", move_with="updated"))
