@@ -1,32 +1,21 @@
-"""Invariants of the discrete scheme, for every scheme and both kernel paths."""
+"""Invariants of the discrete method: the kernel paths agree, momentum is conserved.
+
+The invariants of every method combination on the free block are in test_methods.py."""
 import numpy as np
 import pytest
 
-from taichi_mpm import build_solver, get_scenario
+from taichi_mpm import build_solver, get_scenario, parse_method
 from taichi_mpm.engine.solver import KernelPath
-from taichi_mpm.method.integration import INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
 
-SCHEMES = list(INTEGRATIONS)
 FREE = get_scenario("free-block").config  # no supports, no gravity, uniform velocity (1, -0.5)
-
-
-@pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
-def test_rigid_translation_stays_stress_free(scheme):
-    solver = build_solver(FREE, scheme)
-    solver.advance(FREE.total_steps)
-    snap = solver.snapshot()
-    # uniform v_p remaps to uniform v_i (partition of unity), whose gradient sums vanish:
-    # only round-off of E * dt * |v| / h * 1e-16 per step can appear
-    assert np.abs(snap.stress).max() < 1e-6
-    expected = snap.x0 + np.array([FREE.initial_velocity_x, FREE.initial_velocity_y]) * solver.time
-    np.testing.assert_allclose(snap.x, expected, atol=1e-12)
-    np.testing.assert_allclose(snap.volume, FREE.cell_size ** 2 / 4, rtol=1e-12)
+# every basis, update order and transfer at least once, and the centre-reading rules
+PATH_METHODS = ["standard", "selective-bbar", "gimp+selective-consistent", "bspline2+usf+apic",
+                "bspline3+usl+pic+selective", "musl-unremapped+blend+bbar"]
 
 
 @pytest.mark.parametrize("path", list(KernelPath), ids=lambda p: p.value)
-@pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
-def test_momentum_and_mass_conserved_without_supports_or_load(scheme, path):
-    solver = build_solver(FREE, scheme, path=path)
+def test_momentum_and_mass_conserved_on_every_path(path):
+    solver = build_solver(FREE, parse_method("selective-consistent"), path=path)
     snap = solver.snapshot()
     rng = np.random.default_rng(4)
     v = rng.normal(size=snap.v.shape)  # a non-uniform velocity field: the body deforms
@@ -43,15 +32,16 @@ def test_momentum_and_mass_conserved_without_supports_or_load(scheme, path):
     np.testing.assert_allclose(nodal_mass, snap.mass.sum(), rtol=1e-13)
 
 
-@pytest.mark.parametrize("scenario", ["cantilever-elastic", "cantilever-plastic"])
-@pytest.mark.parametrize("scheme", SCHEMES, ids=lambda s: s.label)
-def test_kernel_paths_agree(scenario, scheme):
-    # the plastic run is taken past first yield (t = 0.3 s) so the return mapping is exercised
-    cfg = get_scenario(scenario).config
-    solvers = {path: build_solver(cfg, scheme, path=path) for path in KernelPath}
+@pytest.mark.parametrize("method", PATH_METHODS)
+def test_kernel_paths_agree(method):
+    # a lower yield stress (1.5 kPa) makes the beam yield within the 800 steps (t = 0.1 s, a
+    # fifth of the load), so the return mapping is exercised
+    cfg = get_scenario("cantilever-plastic").config.replace(yield_stress=1.5e3)
+    solvers = {path: build_solver(cfg, parse_method(method), path=path) for path in KernelPath}
     for s in solvers.values():
-        s.advance(2400)
+        s.advance(800)
     a = solvers[KernelPath.FUSED].snapshot()
+    assert a.yielding.sum() > 0
     for path in (KernelPath.SCATTER, KernelPath.COLOURED):
         b = solvers[path].snapshot()
         # same arithmetic, different order of the nodal sums: round-off relative to the scale
@@ -59,3 +49,5 @@ def test_kernel_paths_agree(scenario, scheme):
         np.testing.assert_allclose(b.stress, a.stress, rtol=0, atol=1e-10 * scale)
         np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-10 * np.abs(a.v).max())
+        np.testing.assert_allclose(b.affine, a.affine, rtol=0,
+                                   atol=1e-10 * max(np.abs(a.affine).max(), 1e-300))
