@@ -41,7 +41,7 @@ def test_kernel_paths_agree(method):
     for s in solvers.values():
         s.advance(800)
     a = solvers[KernelPath.FUSED].snapshot()
-    assert a.yielding.sum() > 0
+    assert a.plastic_strain.max() > 0.0  # it yielded
     for path in (KernelPath.SCATTER, KernelPath.COLOURED):
         b = solvers[path].snapshot()
         # same arithmetic, different order of the nodal sums: round-off relative to the scale
