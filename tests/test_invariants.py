@@ -34,9 +34,9 @@ def test_momentum_and_mass_conserved_on_every_path(path):
 
 @pytest.mark.parametrize("method", PATH_METHODS)
 def test_kernel_paths_agree(method):
-    # a lower yield stress (1 kPa) makes the beam yield within the 800 steps (t = 0.1 s, a
-    # fifth of the load), so the return mapping is exercised
-    cfg = get_scenario("cantilever-plastic").config.replace(yield_stress=1.0e3)
+    # a lower yield stress (0.6 kPa) makes the beam yield within the 800 steps (t = 0.1 s, a
+    # fifth of the load; PIC lags most: Mises 930 Pa there), so the return mapping is exercised
+    cfg = get_scenario("cantilever-plastic").config.replace(yield_stress=600.0)
     solvers = {path: build_solver(cfg, parse_method(method), path=path) for path in KernelPath}
     for s in solvers.values():
         s.advance(800)
