@@ -233,8 +233,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write checkpoint.npz every T seconds of simulated time (0 = never)")
     _add_backend(p_res)
     p_study = sub.add_parser("study", formatter_class=fmt,
-                             help="verification study: convergence, stability or timestep")
-    p_study.add_argument("name", choices=("convergence", "stability", "timestep"))
+                             help="verification study: convergence, stability, timestep, grid-crossing "
+                                  "or bases")
+    p_study.add_argument("name", choices=("convergence", "stability", "timestep", "grid-crossing",
+                                          "bases"))
     p_study.add_argument("--out", type=Path, required=True, help="output folder")
     p_study.add_argument("--schemes", default=None,
                          help="comma-separated integration rules (default: all five)")
@@ -242,7 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
                          help="comma-separated methods (e.g. standard,gimp+selective-consistent)")
     p_study.add_argument("--cell-sizes", default=None,
                          help="comma-separated cell sizes in m (convergence: 0.5,0.25,0.125; "
-                              "stability: 0.5,0.25; timestep: 0.5)")
+                              "stability: 0.5,0.25; timestep: 0.5; grid-crossing: 0.125; "
+                              "bases: 0.5)")
     p_study.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
     _add_plugin(p_study)
     _add_backend(p_study)
@@ -413,9 +416,9 @@ def run_study(args: argparse.Namespace) -> int:
 
     try:
         load_plugins(args.plugins)
-        if args.methods is None and args.schemes is None:
-            args.schemes = ",".join(AXES["integration"].labels())
-        methods = compare_methods_arg(args)
+        methods = None  # the study's own default set
+        if args.methods is not None or args.schemes is not None:
+            methods = compare_methods_arg(args)
         sizes = parse_cell_sizes(args.cell_sizes)
         if sizes is not None and args.name == "timestep" and len(sizes) != 1:
             raise CliError("--cell-sizes for the timestep study takes one value")
@@ -423,7 +426,7 @@ def run_study(args: argparse.Namespace) -> int:
     except (CliError, OutputExistsError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
-    kwargs: dict = {"methods": methods}
+    kwargs: dict = {"methods": methods} if methods is not None else {}
     if sizes is not None:
         kwargs["cell_size" if args.name == "timestep" else "cell_sizes"] = (
             sizes[0] if args.name == "timestep" else sizes)

@@ -290,6 +290,49 @@ def study_figure(result: dict, path: Path) -> None:
             ax.legend(fontsize=7)
         fig.suptitle("Convergence, quasi-static elastic cantilever (t = 1.5 s, damped); "
                      "unstable runs left out")
+    elif name == "grid-crossing":
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained", dpi=DPI)
+        speeds = sorted({r["speed"] for r in rows})
+        panels = (("sxx_noise", r"$\sigma_{xx}$ noise: RMS off the mode shape"),
+                  ("shear_noise", r"spurious $\sigma_{xy}$ (exact: 0), RMS"),
+                  ("sxx_error", r"$\sigma_{xx}$ error against the exact field, RMS"))
+        x = np.arange(len(schemes))
+        width = 0.8 / len(speeds)
+        for ax, (key, title) in zip(axes, panels):
+            for k, U in enumerate(speeds):
+                vals = [next((r.get(key, np.nan) for r in rows
+                              if r["method"] == m and r["speed"] == U), np.nan) for m in schemes]
+                crossed = next(r["cells_crossed"] for r in rows if r["speed"] == U)
+                ax.bar(x + (k - (len(speeds) - 1) / 2) * width, np.maximum(vals, 1e-12), width,
+                       label=f"U = {U:g} m/s ({crossed:g} cells crossed)")
+            ax.set_yscale("log")
+            ax.set_xticks(x, schemes, rotation=60, ha="right", fontsize=7)
+            ax.set_ylabel(r"relative to $\rho c V_0$ (-)")
+            ax.set_title(title, fontsize=10)
+            ax.grid(alpha=0.3, axis="y", which="both")
+            ax.legend(fontsize=7)
+        fig.suptitle(f"Grid crossing: free-free axial mode carried across the grid, h = "
+                     f"{rows[0]['cell_size']:g} m, t = 0 to {result['t_end']:g} s")
+    elif name == "bases":
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained", dpi=DPI)
+        ok = [r for r in rows if r["stable"]]
+        x = np.arange(len(ok))
+        labels = [r["method"] for r in ok]
+        colours = [f"C{sorted({q['basis'] for q in ok}).index(r['basis'])}" for r in ok]
+        panels = (("tip_error_fe", "tip error against 2-D FE at t = 1 s (%)", 100.0),
+                  ("sxy_max", r"largest $\sigma_{xy}$ (Pa; > 0 is wrong-signed)", 1.0),
+                  ("wall_time_s", "stepping wall time (s)", 1.0))
+        for ax, (key, title, scale) in zip(axes, panels):
+            ax.bar(x, [scale * r[key] for r in ok], color=colours)
+            ax.axhline(0.0, color="k", lw=0.8)
+            ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
+            ax.set_title(title, fontsize=10)
+            ax.grid(alpha=0.3, axis="y")
+        axes[0].set_ylabel("%")
+        axes[1].set_ylabel("Pa")
+        axes[2].set_ylabel("s")
+        fig.suptitle("The paper's elastic cantilever A/B on every basis, h = "
+                     f"{rows[0]['cell_size']:g} m, t = 1 s (colour: basis)")
     elif name == "stability":
         fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained", dpi=DPI)
         labels = [f"{r['method']}\nh = {r['cell_size']:g} m" for r in rows]

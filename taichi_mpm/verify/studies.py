@@ -1,4 +1,5 @@
-"""Verification studies: convergence, stability, largest stable time step.
+"""Verification studies: convergence, stability, largest stable time step, grid crossing,
+and the paper's A/B on every basis.
 
 Each study runs the solver over a set of cases, returns a plain dict of numbers
 and, through :func:`write_study`, leaves ``<name>.json``, ``<name>.md`` (a
@@ -169,7 +170,152 @@ def timestep(methods: Sequence[Method] | None = None, cell_size: float = 0.5,
                          f"of gravity at t = {base.t_end:g} s"}
 
 
-STUDIES = {"convergence": convergence, "stability": stability, "timestep": timestep}
+# grid crossing: an axially vibrating free-free bar (nu = 0) carried across the grid
+CROSSING_CELL_SIZE = 0.125  # m: 16 x 8 cells, 2048 points
+CROSSING_SPEEDS = (0.0, 25.0)  # m/s of rigid translation: 0 and 10 cells in 0.05 s
+CROSSING_END = 0.05  # s: 12.5 periods of the first axial mode
+CROSSING_AMPLITUDE = 0.1  # m/s, V0 of the mode: strain amplitude V0 / c = 1e-4 (small strain)
+CROSSING_OUTPUTS = 50
+
+
+def crossing_methods() -> tuple[Method, ...]:
+    """Every basis under every update order (FLIP, standard integration), the linear basis
+    with selective-consistent and B-bar integration, and the linear basis with PIC and APIC."""
+    from ..method import AXES, parse_method
+
+    out = [Method(basis=b, update=u) for b in AXES["basis"] for u in AXES["update"]]
+    out += [parse_method(m) for m in ("selective-consistent", "bbar", "bspline2+bbar", "pic",
+                                      "apic", "bspline2+apic")]
+    return tuple(out)
+
+
+def grid_crossing(methods: Sequence[Method] | None = None,
+                  cell_sizes: Sequence[float] = (CROSSING_CELL_SIZE,),
+                  speeds: Sequence[float] = CROSSING_SPEEDS, t_end: float = CROSSING_END) -> dict:
+    """Stress noise of points crossing cells, against an exact solution.
+
+    The free 2 m x 1 m block (nu = 0, no load) starts with v = (U + V0 cos(pi X / L), 0): a rigid
+    translation U carrying the first free-free axial mode. Exactly, sigma_xx(X, t) =
+    -rho c V0 sin(pi X / L) sin(omega t) with omega = pi c / L in the material coordinate X,
+    whatever U, and sigma_yy = sigma_xy = 0. With U = 25 m/s the points cross ten cells, which
+    is where the linear basis's gradient jumps; U = 0 is the same problem without crossings.
+    Measures over all points and outputs, relative to the amplitude rho c V0:
+    ``sxx_error`` (RMS of sigma_xx minus exact), ``sxx_noise`` (RMS of what is left after the
+    best fit a(t) sin(pi X / L) at each output: the non-smooth part, the crossing noise),
+    ``shear_noise`` and ``syy_noise`` (RMS of the stresses that should vanish), and
+    ``amplitude_error`` (RMS of a(t) against the exact amplitude: dispersion and damping).
+    """
+    methods = tuple(methods or crossing_methods())
+    rows = []
+    for h in cell_sizes:
+        base = get_scenario("free-block").config.replace(
+            cell_size=h, t_end=t_end, initial_velocity_x=0.0, initial_velocity_y=0.0,
+            output_interval=t_end / CROSSING_OUTPUTS, frame_interval=t_end / CROSSING_OUTPUTS)
+        c = base.wave_speed
+        omega = math.pi * c / base.length
+        amp = base.density * c * CROSSING_AMPLITUDE
+        for method in methods:
+            for U in speeds:
+                solver = build_solver(base, method)
+                solver.compile()
+                snap = solver.snapshot()
+                mode = np.sin(math.pi * snap.x0[:, 0] / base.length)
+                v = np.zeros_like(snap.v)
+                v[:, 0] = U + CROSSING_AMPLITUDE * np.cos(math.pi * snap.x0[:, 0] / base.length)
+                solver.state.v_p.from_numpy(v)
+                every = base.steps_per_output
+                err, noise, shear, syy, aerr = [], [], [], [], []
+                failure = None
+                start = time.perf_counter()
+                for _ in range(CROSSING_OUTPUTS):
+                    solver.advance(every)
+                    failure = solver.failure()
+                    if failure is not None:
+                        break
+                    s = solver.snapshot()
+                    exact_a = -amp * math.sin(omega * solver.time)
+                    sxx = s.stress[:, 0]
+                    a = float(sxx @ mode / (mode @ mode))
+                    err.append(np.mean((sxx - exact_a * mode) ** 2))
+                    noise.append(np.mean((sxx - a * mode) ** 2))
+                    shear.append(np.mean(s.stress[:, 3] ** 2))
+                    syy.append(np.mean(s.stress[:, 1] ** 2))
+                    aerr.append((a - exact_a) ** 2)
+                wall = time.perf_counter() - start
+                last = solver.snapshot()
+                row = {"method": method.label, "basis": method.basis.label,
+                       "update": method.update.label, "cell_size": h, "speed": U,
+                       "cells_crossed": U * t_end / h, "stable": failure is None,
+                       "wall_time_s": wall}
+                if failure is None:
+                    row.update({key: float(np.sqrt(np.mean(vals)) / amp) for key, vals in (
+                        ("sxx_error", err), ("sxx_noise", noise), ("shear_noise", shear),
+                        ("syy_noise", syy), ("amplitude_error", aerr))})
+                    row["within_cell_scatter_sxx"] = _scatter(last, 0, h)
+                else:
+                    row["failure"] = failure[1]
+                log.info("grid crossing %s U=%g: %s", method.label, U, row)
+                rows.append(row)
+    return {"study": "grid-crossing", "scenario": "free-block, translating axial mode",
+            "t_end": t_end, "amplitude_Pa": None, "rows": rows,
+            "criterion": "RMS over all points and outputs, relative to rho c V0; exact: "
+                         "sigma_xx = -rho c V0 sin(pi X/L) sin(pi c t/L), sigma_yy = sigma_xy = 0"}
+
+
+def _scatter(snapshot, component: int, cell_size: float) -> float:
+    """Mean within-cell standard deviation of one stress component over its mean |value|."""
+    cells = np.floor(snapshot.x0 / cell_size).astype(np.int64)
+    key = cells[:, 0] * 1_000_003 + cells[:, 1]
+    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    s = snapshot.stress[:, component]
+    mean = np.bincount(inverse, s) / counts
+    var = np.bincount(inverse, s ** 2) / counts - mean ** 2
+    scale = np.abs(s).mean()
+    return float(np.sqrt(np.maximum(var, 0.0)).mean() / scale) if scale > 0 else 0.0
+
+
+def bases_methods() -> tuple[Method, ...]:
+    """Every basis with the paper's three integration rules."""
+    from ..method import AXES
+    from ..method.integration import PAPER_RULES
+
+    return tuple(Method(basis=b, integration=r) for b in AXES["basis"] for r in PAPER_RULES)
+
+
+def bases(methods: Sequence[Method] | None = None, cell_sizes: Sequence[float] = (0.5,)) -> dict:
+    """The paper's elastic A/B (cantilever-elastic, t = 1 s) for every basis: the tip against
+    the 2-D FE reference, the sign and smoothness of the shear field, and the stepping time."""
+    from .diagnostics import run_diagnostics
+
+    methods = tuple(methods or bases_methods())
+    rows = []
+    for h in cell_sizes:
+        cfg = get_scenario("cantilever-elastic").config.replace(cell_size=h)
+        for method in methods:
+            run = _run(cfg, method)
+            snap, tot = run["snapshot"], run["totals"]
+            row = {"method": method.label, "basis": method.basis.label,
+                   "scheme": method.integration.label, "cell_size": h,
+                   "stable": run["failure"] is None, "n_points": run["n_points"]}
+            if row["stable"]:
+                d = run_diagnostics(cfg, snap, tot.probe)
+                row.update({"tip_deflection": tot.probe, "tip_error_fe": d["tip_error"],
+                            "sxy_min": float(snap.stress[:, 3].min()),
+                            "sxy_max": float(snap.stress[:, 3].max()),
+                            "wrong_signed_volume": d["wrong_signed_shear"]["volume_fraction"],
+                            "shear_profile_error": d["shear_profile_error"],
+                            "bending_profile_error": d["bending_profile_error"],
+                            "within_cell_scatter": d["within_cell_scatter"]})
+            row["wall_time_s"] = run["wall_time_s"]
+            log.info("bases %s: %s", method.label, row)
+            rows.append(row)
+    return {"study": "bases", "scenario": "cantilever-elastic", "rows": rows,
+            "criterion": "tip error against the undamped 2-D FE reference at t = 1 s; "
+                         "sigma_xy > 0 is wrong-signed (load down, y up)"}
+
+
+STUDIES = {"convergence": convergence, "stability": stability, "timestep": timestep,
+           "grid-crossing": grid_crossing, "bases": bases}
 
 
 def markdown(result: dict) -> str:
