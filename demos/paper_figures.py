@@ -1,7 +1,7 @@
 """Reproduce the paper's two figures: elastic (Fig. 1) and elastoplastic (Fig. 2) A/B.
 
 Runs ``compare`` for cantilever-elastic and cantilever-plastic under the chosen
-schemes into OUT/<scenario>/ (PNG frames, comparison.png, energy.png, tip.png,
+schemes (or any methods, ``--methods standard,bspline2+selective-consistent``) into OUT/<scenario>/ (PNG frames, comparison.png, energy.png, tip.png,
 summaries) and writes OUT/summary.md with the headline numbers.
 
     python demos/paper_figures.py --out out/paper
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from taichi_mpm.app import (OutputExistsError, compare_methods, diagnostics_table, prepare_folder,
                             summary_table)
-from taichi_mpm.cli import CliError, init_taichi, parse_schemes
+from taichi_mpm.cli import CliError, init_taichi, parse_methods, parse_schemes
 from taichi_mpm.io.output import atomic_write
 from taichi_mpm.problems.registry import get_scenario
 
@@ -26,12 +26,14 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder")
     parser.add_argument("--schemes", default="standard,selective", help="schemes to compare")
+    parser.add_argument("--methods", default=None,
+                        help="methods to compare instead of --schemes, e.g. standard,gimp,bspline2")
     parser.add_argument("--only", choices=sorted(FIGURES), help="one figure only")
     parser.add_argument("--no-frames", action="store_true", help="skip the PNG frame sequences")
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     args = parser.parse_args(argv)
     try:
-        schemes = parse_schemes(args.schemes)
+        schemes = parse_methods(args.methods) if args.methods else parse_schemes(args.schemes)
         prepare_folder(args.out, args.overwrite)
     except (CliError, OutputExistsError) as exc:
         print(f"paper_figures: error: {exc}", file=sys.stderr)
