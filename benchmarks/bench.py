@@ -1,28 +1,32 @@
 """taichi_mpm benchmark: one run measures everything, writes JSON, Markdown and a PNG.
 
-    python benchmarks/bench.py --out benchmarks/results          # full (about 10 minutes)
-    python benchmarks/bench.py --out /tmp/bench --quick          # a smoke run
+    python benchmarks/bench.py --out benchmarks/results          # full (about 15 minutes)
+    python benchmarks/bench.py --out /tmp/bench --quick          # a smoke run (about a minute warm)
 
 Measured, each in fresh worker processes (the thread count and the offline cache
 are per process):
 
-- the paper's problem (256 points, 1 s, 8000 steps): stepping time per scheme,
-  median of repeats, and the factor faster than real time;
-- throughput (point-updates per second: points x steps / stepping time) against
-  point count, 256 to 1M, for every scheme, on 1 and 2 CPU threads, for the
-  package's default kernels and for the straightforward atomic-add MUSL of
-  ``reference_musl.py`` measured in the same worker;
+- the check of the atomic-add references of ``reference_bases.py`` against the package
+  (every basis, problems without walls, a few hundred steps): the largest differences;
+- throughput (point-updates per second: points x steps / stepping time) for every basis
+  (linear, gimp, bspline2, bspline3; MUSL, FLIP, standard integration, f64) at 262,144 and
+  1,048,576 points on 1 CPU thread, for the package's fused, scatter and coloured paths and
+  the atomic-add reference measured in the same worker, and on 2 threads at 262,144 points
+  for the fused and coloured paths and the reference;
+- the paper's problem (256 points, 1 s, 8000 steps): stepping time for every basis crossed
+  with every integration rule, and for every update order and transfer on the linear and
+  bspline2 bases, median of repeats, with the compile time beside it;
 - the single-thread memory bandwidth (a STREAM-like triad kernel) and the
-  resulting ceiling for the gather path's counted traffic per point-update;
+  resulting ceiling for the linear MUSL step's counted traffic per point-update;
 - whole-process startup (`taichi-mpm run cantilever-elastic --no-frames`) with a
   cold and a warm offline cache, and `taichi-mpm compare cantilever-plastic
   --schemes standard,selective --no-frames` warm;
 - PNG frames written per second for the paper's problem;
 - peak memory per point at 1M points;
-- the f32 error against f64 on the paper's problem.
+- the f32 error against f64 on the paper's problem (linear basis, the five rules).
 
 Timings are medians over repeats; spreads are given as min-max. The machine is shared
-and noisy: compare ratios measured in the same run.
+and noisy: compare ratios measured in the same run (the same worker).
 """
 
 import argparse
@@ -37,17 +41,37 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent  # the checkout whose taichi_mpm is measured (put first on sys.path)
 SCHEMES = ("standard", "selective", "selective-consistent", "bbar", "selective-bbar")
-FULL_SIZES = (4, 8, 16, 32, 64, 128, 256)  # cells through the depth; N = 16 n^2 points
-QUICK_SIZES = (4, 16, 64)
-# bytes moved per point-update by one MUSL step if every point field is streamed once per
-# phase, counted from the kernels' field accesses (f64): P2G 64, G2P 48, remap 40, point
+BASES = ("linear", "gimp", "bspline2", "bspline3")
+UPDATES = ("musl", "musl-unremapped", "usl", "usf")
+TRANSFERS = ("flip", "pic", "blend", "apic")
+PATHS = ("fused", "scatter", "coloured")
+FULL_CELLS = (128, 256)  # cells through the depth; N = 16 n^2 points: 262,144 and 1,048,576
+QUICK_CELLS = (16,)  # 4096 points
+PAPER_TARGET_S = 0.25
+RATIO_TARGET = 2.0
+# bytes moved per point-update by one linear MUSL step if every point field is streamed once
+# per phase, counted from the kernels' field accesses (f64): P2G 64, G2P 48, remap 40, point
 # update 172, binning 20, grid ~20
 MUSL_BYTES_PER_POINT_UPDATE = 364
 
 
+def paper_methods(quick: bool = False) -> list[str]:
+    """Every basis x every integration rule (default update and transfer), then every other
+    update order and transfer on the linear and bspline2 bases."""
+    if quick:
+        return [f"{b}+standard" for b in BASES]
+    out = [f"{b}+{r}" for b in BASES for r in SCHEMES]
+    for b in ("linear", "bspline2"):
+        out += [f"{b}+{u}" for u in UPDATES[1:]] + [f"{b}+{t}" for t in TRANSFERS[1:]]
+    return out
+
+
 # ----------------------------------------------------------------------------- workers
 def _init(threads: int, precision: str = "f64"):
+    sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(HERE))
     import taichi as ti
 
     ti.init(arch=ti.cpu, default_fp=ti.f64 if precision == "f64" else ti.f32,
@@ -71,71 +95,129 @@ def _timed_steps(step, sync, target_s: float, repeats: int) -> tuple[int, list[f
     return n, times
 
 
-def worker_throughput(threads: int, cells: int, repeats: int, target_s: float) -> dict:
-    ti = _init(threads)
-    sys.path.insert(0, str(HERE))
-    from reference_musl import AtomicMUSL
-
-    from taichi_mpm import Config, Scheme, build_solver
-    from taichi_mpm.problems.registry import grid_spec, seed_points
-    from taichi_mpm.engine.solver import KernelPath, default_path
+def beam_config(cells: int):
+    """The plastic cantilever scaled up: 4:1 beam, h = 0.5 m, 2 x 2 points per cell."""
+    from taichi_mpm import Config
 
     h = 0.5
-    cfg = Config(length=4 * cells * h, height=cells * h, yield_stress=4.0e3, t_end=1e9)
-    out = {"threads": threads, "cells_through_depth": cells, "results": []}
-    for label in SCHEMES:
-        scheme = Scheme.from_label(label)
-        paths = {}
-        for path in KernelPath:
-            if path is KernelPath.SCATTER or (path is KernelPath.COLOURED and cells < 16):
-                continue  # scatter is the reference below; coloured needs many cells
-            solver = build_solver(cfg, scheme, path=path)
-            solver.compile()
-            n, times = _timed_steps(solver.advance, ti.sync, target_s, repeats)
-            npts = solver.state.n_points
-            paths[path.value] = {"steps": n, "times_s": times,
-                                 "updates_per_s": [npts * n / t for t in times]}
-        grid = grid_spec(cfg)
-        pts = seed_points(cfg)
-        ref = AtomicMUSL(pts["x"] - grid.origin, pts["mass"], pts["volume"], *grid.shape, h,
-                         cfg.youngs_modulus, cfg.poisson_ratio, cfg.yield_stress, cfg.gravity,
-                         solver.dt, scheme.value.shear_strain_at_centre,
-                         scheme.value.shear_force_at_centre,
-                         clamp_column=round(-grid.origin[0] / h))
+    return Config(length=4 * cells * h, height=cells * h, yield_stress=4.0e3, t_end=1e9)
 
-        def ref_steps(k: int) -> None:
-            for _ in range(k):
-                ref.step()
 
-        n_ref, times_ref = _timed_steps(ref_steps, ti.sync, target_s, repeats)
-        default = default_path(npts).value
-        out["results"].append({
-            "scheme": label, "n_points": npts, "default_path": default, "paths": paths,
-            "updates_per_s": paths[default]["updates_per_s"],
-            "reference_steps": n_ref, "reference_times_s": times_ref,
-            "reference_updates_per_s": [npts * n_ref / t for t in times_ref]})
+def worker_throughput(threads: int, cells: int, basis: str, paths: list[str], repeats: int,
+                      target_s: float) -> dict:
+    """Every path in ``paths`` and the atomic-add reference, one basis, one size, same worker."""
+    ti = _init(threads)
+    from reference_bases import from_config
+
+    from taichi_mpm import build_solver, parse_method
+    from taichi_mpm.engine.solver import KernelPath, default_path
+
+    cfg = beam_config(cells)
+    method = parse_method(f"{basis}+standard")
+    out = {"threads": threads, "cells_through_depth": cells, "basis": basis, "paths": {}}
+    for name in paths:
+        solver = build_solver(cfg, method, path=KernelPath(name))
+        start = time.perf_counter()
+        solver.compile()
+        compile_s = time.perf_counter() - start
+        n, times = _timed_steps(solver.advance, ti.sync, target_s, repeats)
+        npts = solver.state.n_points
+        out["paths"][name] = {"steps": n, "times_s": times, "compile_s": compile_s,
+                              "updates_per_s": [npts * n / t for t in times]}
+    ref = from_config(basis, cfg, solver)
+    start = time.perf_counter()
+    ref.step()
+    ti.sync()
+    compile_s = time.perf_counter() - start
+
+    def ref_steps(k: int) -> None:
+        for _ in range(k):
+            ref.step()
+
+    n_ref, times_ref = _timed_steps(ref_steps, ti.sync, target_s, repeats)
+    out["n_points"] = npts
+    out["default_path"] = default_path(npts).value
+    out["reference"] = {"steps": n_ref, "times_s": times_ref, "compile_and_step_s": compile_s,
+                        "updates_per_s": [npts * n_ref / t for t in times_ref]}
     return out
 
 
-def worker_paper(threads: int, repeats: int, precision: str) -> dict:
+def worker_verify(steps: int) -> dict:
+    """Package (default path, and scatter) against the atomic-add reference, no walls."""
+    ti = _init(1)
+    import numpy as np
+    from reference_bases import from_config
+
+    from taichi_mpm import build_solver, get_scenario, parse_method
+    from taichi_mpm.config import Support
+    from taichi_mpm.engine.solver import KernelPath
+    from taichi_mpm.problems.registry import grid_spec
+
+    cases = {
+        # free block, h = 0.125 m (512 points), sheared initial velocity, yield 2 kPa
+        "free-block": (get_scenario("free-block").config.replace(cell_size=0.125, yield_stress=2.0e3),
+                       True),
+        # the paper's plastic beam with the clamp removed: falls under the ramped gravity
+        "cantilever-plastic, support free": (
+            get_scenario("cantilever-plastic").config.replace(support=Support.FREE), False),
+    }
+    out = {"steps": steps, "results": []}
+    for case, (cfg, shear) in cases.items():
+        for basis in BASES:
+            for path in ("fused", "scatter") if case == "free-block" else ("fused",):
+                solver = build_solver(cfg, parse_method(basis), path=KernelPath(path))
+                x0 = solver.state.x_p.to_numpy()
+                ref = from_config(basis, cfg, solver)
+                if shear:
+                    v0 = np.stack([1.0 + 0.8 * np.sin(2.0 * x0[:, 1]),
+                                   -0.5 + 0.6 * np.cos(3.0 * x0[:, 0])], axis=1)
+                    solver.state.v_p.from_numpy(v0)
+                    ref.v.from_numpy(v0)
+                solver.advance(steps)
+                for _ in range(steps):
+                    ref.step()
+                ti.sync()
+                org = np.array(grid_spec(cfg).origin)
+                xs, xr = solver.state.x_p.to_numpy(), ref.x.to_numpy() + org
+                vs, vr = solver.state.v_p.to_numpy(), ref.v.to_numpy()
+                ss, sr = solver.state.sigma_p.to_numpy(), ref.s.to_numpy()
+                out["results"].append({
+                    "case": case, "basis": basis, "path": path, "n_points": len(xs),
+                    "max_displacement_m": float(np.abs(xs - x0).max()),
+                    "max_dx_m": float(np.abs(xs - xr).max()),
+                    "max_v_mps": float(np.abs(vs).max()), "max_dv_mps": float(np.abs(vs - vr).max()),
+                    "max_stress_pa": float(np.abs(ss).max()), "max_dstress_pa": float(np.abs(ss - sr).max()),
+                    "yielding_fraction": float(solver.state.yield_p.to_numpy().mean())})
+    return out
+
+
+def worker_paper(threads: int, repeats: int, precision: str, methods: list[str]) -> dict:
+    """Stepping time of the paper's problem per method: build and compile once, then
+    ``repeats`` times restore the initial state and time advance(total_steps) + sync."""
     ti = _init(threads, precision)
-    from taichi_mpm import Scheme, build_solver, get_scenario
+    from taichi_mpm import build_solver, get_scenario, parse_method
     from taichi_mpm.verify.diagnostics import stress_extremes
 
     out = {"precision": precision, "results": []}
-    for label in SCHEMES:
-        cfg = get_scenario("cantilever-plastic").config
+    cfg = get_scenario("cantilever-plastic").config
+    for label in methods:
+        method = parse_method(label)
+        solver = build_solver(cfg, method)
+        start = time.perf_counter()
+        solver.compile()
+        compile_s = time.perf_counter() - start
+        initial = solver.snapshot()
         times = []
         for _ in range(repeats):
-            solver = build_solver(cfg, Scheme.from_label(label))
-            solver.compile()
+            solver.restore(initial)
             start = time.perf_counter()
             solver.advance(cfg.total_steps)
-            ti.sync()
+            solver.sync()
             times.append(time.perf_counter() - start)
         snap = solver.snapshot()
-        out["results"].append({"scheme": label, "steps": cfg.total_steps, "simulated_s": cfg.t_end,
-                               "times_s": times, "tip_deflection": solver.measure().tip_deflection,
+        out["results"].append({"method": label, "axes": method.axes(), "steps": cfg.total_steps,
+                               "simulated_s": cfg.t_end, "times_s": times, "compile_s": compile_s,
+                               "tip_deflection": solver.measure().probe,
                                "stress_extremes": stress_extremes(snap),
                                "kernel_path": solver.path.value})
     return out
@@ -143,11 +225,11 @@ def worker_paper(threads: int, repeats: int, precision: str) -> dict:
 
 def worker_frames(n_frames: int) -> dict:
     _init(1)
-    from taichi_mpm import Scheme, build_solver, get_scenario
+    from taichi_mpm import build_solver, get_scenario, parse_method
     from taichi_mpm.io.render import write_frames
 
     cfg = get_scenario("cantilever-plastic").config
-    solver = build_solver(cfg, Scheme.SELECTIVE)
+    solver = build_solver(cfg, parse_method("selective"))
     snaps = []
     for _ in range(n_frames):
         solver.advance(cfg.total_steps // n_frames)
@@ -168,11 +250,11 @@ def _rss_bytes() -> int:
 
 def worker_memory(cells: int) -> dict:
     ti = _init(1)
-    from taichi_mpm import Config, Scheme, build_solver
+    from taichi_mpm import build_solver
 
-    cfg = Config(length=4 * cells * 0.5, height=cells * 0.5, yield_stress=4.0e3, t_end=1e9)
+    cfg = beam_config(cells)
     before = _rss_bytes()
-    solver = build_solver(cfg, Scheme.STANDARD)
+    solver = build_solver(cfg)
     solver.advance(1)
     ti.sync()
     after = _rss_bytes()
@@ -209,7 +291,7 @@ def worker_bandwidth(threads: int, repeats: int) -> dict:
             "gb_per_s": [3 * 8 * n / t / 1e9 for t in times]}
 
 
-WORKERS = {"throughput": worker_throughput, "paper": worker_paper, "frames": worker_frames,
+WORKERS = {"throughput": worker_throughput, "verify": worker_verify, "paper": worker_paper, "frames": worker_frames,
            "memory": worker_memory, "bandwidth": worker_bandwidth}
 
 

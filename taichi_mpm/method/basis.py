@@ -194,12 +194,43 @@ def _bspline2_at(Y, base, lhat):
     return w, dw
 
 
+def _table(kernel, offsets, points):
+    """Values and derivatives of ``kernel`` at stencil distances ``points - offsets`` (tuples)."""
+    return tuple((tuple(kernel(p - k)[0] for k in offsets), tuple(kernel(p - k)[1] for k in offsets))
+                 for p in points)
+
+
+def _q_kernel(xi):
+    a = abs(xi)
+    if a < 0.5:
+        return 0.75 - xi * xi, -2.0 * xi
+    if a < 1.5:
+        return 0.5 * (1.5 - a) ** 2, -(1.0 if xi > 0 else -1.0) * (1.5 - a)
+    return 0.0, 0.0
+
+
+def _c_kernel(xi):
+    a = abs(xi)
+    if a < 1.0:
+        return 0.5 * a ** 3 - a * a + 2.0 / 3.0, (1.5 * a - 2.0) * xi
+    if a < 2.0:
+        return (2.0 - a) ** 3 / 6.0, -(1.0 if xi > 0 else -1.0) * 0.5 * (2.0 - a) ** 2
+    return 0.0, 0.0
+
+
+# the reduced Gauss points relative to the stencil's first node, and the basis there (constants)
+_Q_GAUSS = _table(_q_kernel, range(3), (1.0 - GAUSS2, 1.0 + GAUSS2))
+_C_GAUSS = _table(_c_kernel, range(4), (1.5 - GAUSS3, 1.5, 1.5 + GAUSS3))
+
+
 @ti.func
 def _bspline2_centre(X, base, lhat):
     # the span holding X is centred on the node base + 1; its reduced (2-point) Gauss rule
     # has points at the centre -+ GAUSS2: take the one on X's side
-    c = base + 1.0
-    return _bspline2_at(c + ti.select(X >= c, GAUSS2, -GAUSS2), base, lhat)
+    lo, hi = ti.static(_Q_GAUSS)
+    right = X >= base + 1.0
+    return (ti.select(right, ti.Vector(hi[0]), ti.Vector(lo[0])),
+            ti.select(right, ti.Vector(hi[1]), ti.Vector(lo[1])))
 
 
 # ----- cubic B-spline (knot spans are the cells) -----
@@ -247,13 +278,14 @@ def _bspline3_at(Y, base, lhat):
 def _bspline3_centre(X, base, lhat):
     # the span holding X is the cell [base + 1, base + 2]; its reduced (3-point) Gauss rule has
     # points at the centre and the centre -+ GAUSS3: take the one nearest X
-    c = base + 1.5
-    Y = c
-    if X - c > 0.5 * GAUSS3:
-        Y = c + GAUSS3
-    elif c - X > 0.5 * GAUSS3:
-        Y = c - GAUSS3
-    return _bspline3_at(Y, base, lhat)
+    left, mid, right = ti.static(_C_GAUSS)
+    d = X - (base + 1.5)
+    w, dw = ti.Vector(mid[0]), ti.Vector(mid[1])
+    if d > 0.5 * GAUSS3:
+        w, dw = ti.Vector(right[0]), ti.Vector(right[1])
+    elif d < -0.5 * GAUSS3:
+        w, dw = ti.Vector(left[0]), ti.Vector(left[1])
+    return w, dw
 
 
 LINEAR = BASES.register(Basis(
