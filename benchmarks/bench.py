@@ -291,8 +291,8 @@ def worker_bandwidth(threads: int, repeats: int) -> dict:
             "gb_per_s": [3 * 8 * n / t / 1e9 for t in times]}
 
 
-WORKERS = {"throughput": worker_throughput, "verify": worker_verify, "paper": worker_paper, "frames": worker_frames,
-           "memory": worker_memory, "bandwidth": worker_bandwidth}
+WORKERS = {"throughput": worker_throughput, "verify": worker_verify, "paper": worker_paper,
+           "frames": worker_frames, "memory": worker_memory, "bandwidth": worker_bandwidth}
 
 
 # ------------------------------------------------------------------------ orchestration
@@ -300,15 +300,21 @@ def run_worker(task: str, **kwargs) -> dict:
     """Run one worker in a fresh process and return its JSON."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", task,
            "--kwargs", json.dumps(kwargs)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env())
     if proc.returncode != 0:
         raise RuntimeError(f"worker {task} {kwargs} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def _env(**extra: str) -> dict:
+    """The environment of the workers: this checkout's taichi_mpm first on the path."""
+    path = os.environ.get("PYTHONPATH")
+    return dict(os.environ, PYTHONPATH=str(ROOT) + (os.pathsep + path if path else ""), **extra)
+
+
 def whole_process(argv: list[str], cache_dir: str, repeats: int) -> list[float]:
     """Wall time of ``taichi-mpm argv`` as a fresh process, with the given offline cache."""
-    env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=cache_dir)
+    env = _env(TI_OFFLINE_CACHE_FILE_PATH=cache_dir)
     times = []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
@@ -330,9 +336,22 @@ def spread(values: list[float], fmt: str = "{:.3g}") -> str:
 def machine() -> dict:
     import taichi as ti
 
-    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+    info = {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(), "python": platform.python_version(),
             "taichi": ".".join(map(str, ti.__version__)), "arch": "cpu (x64 LLVM)"}
+    if os.environ.get("TAICHI_MPM_BENCH_SOURCE"):  # e.g. a `git archive` export of a commit
+        info["commit"] = os.environ["TAICHI_MPM_BENCH_SOURCE"]
+        return info
+    try:  # which package was measured: the commit and whether the tree had local changes
+        git = ["git", "-C", str(ROOT)]
+        info["commit"] = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True,
+                                        text=True, check=True).stdout.strip()
+        dirty = subprocess.run(git + ["status", "--porcelain", "--", "taichi_mpm"], capture_output=True,
+                               text=True, check=True).stdout.strip()
+        info["package_changes"] = dirty.splitlines()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return info
 
 
 def main() -> int:
@@ -355,43 +374,67 @@ def main() -> int:
         scaling_plot(result, args.out / "scaling.png")
         return 0
     quick = args.quick
-    repeats = 3 if quick else 5
-    sizes = QUICK_SIZES if quick else FULL_SIZES
+    repeats = 1 if quick else 3
+    cells_list = QUICK_CELLS if quick else FULL_CELLS
+    target_s = 0.05 if quick else 0.3
     args.out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
     result: dict = {"machine": machine(), "quick": quick, "command": " ".join(sys.argv)}
 
     def log(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
+        print(f"[{time.perf_counter() - t_start:6.0f} s] {msg}", file=sys.stderr, flush=True)
 
-    log("paper problem (f64, f32) ...")
-    result["paper"] = run_worker("paper", threads=1, repeats=repeats, precision="f64")
-    result["paper_f32"] = run_worker("paper", threads=1, repeats=1, precision="f32")
+    log("reference check ...")
+    result["verify"] = run_worker("verify", steps=100 if quick else 400)
     log("throughput ...")
     result["throughput"] = []
-    for threads in (1, 2):
-        for cells in sizes:
-            log(f"  threads={threads} N={16 * cells * cells}")
-            result["throughput"].append(run_worker("throughput", threads=threads, cells=cells,
-                                                   repeats=3, target_s=0.15 if quick else 0.4))
+    for basis in BASES:
+        for cells in cells_list:
+            # quick: the coloured path's compile alone takes 40-80 s for the 3x3 and 4x4 bases
+            paths = [p for p in PATHS if not (quick and p == "coloured" and basis != "linear")]
+            log(f"  1 thread, {basis}, N={16 * cells * cells}")
+            result["throughput"].append(run_worker("throughput", threads=1, cells=cells, basis=basis,
+                                                   paths=paths, repeats=3, target_s=target_s))
+    for basis in BASES:
+        if quick and basis != "linear":
+            continue
+        cells = cells_list[0]
+        log(f"  2 threads, {basis}, N={16 * cells * cells}")
+        result["throughput"].append(run_worker("throughput", threads=2, cells=cells, basis=basis,
+                                               paths=["fused", "coloured"], repeats=3,
+                                               target_s=target_s))
+    log("paper problem ...")
+    methods = paper_methods(quick)
+    result["paper"] = {"precision": "f64", "results": []}
+    for basis in BASES:  # one worker per basis
+        chunk = [m for m in methods if m.split("+")[0] == basis]
+        result["paper"]["results"] += run_worker("paper", threads=1, repeats=repeats, precision="f64",
+                                                 methods=chunk)["results"]
+    linear_rules = [f"linear+{r}" for r in SCHEMES]
+    if not quick:
+        result["paper_f32"] = run_worker("paper", threads=1, repeats=1, precision="f32",
+                                         methods=linear_rules)
     log("bandwidth ...")
-    result["bandwidth"] = [run_worker("bandwidth", threads=t, repeats=repeats) for t in (1, 2)]
+    result["bandwidth"] = [run_worker("bandwidth", threads=t, repeats=3) for t in (1, 2)]
     log("startup ...")
     run_args = ["run", "cantilever-elastic", "--no-frames"]
     cmp_args = ["compare", "cantilever-plastic", "--schemes", "standard,selective", "--no-frames"]
     cold = []
-    for _ in range(2 if quick else 3):
+    for _ in range(1 if quick else 3):
         with tempfile.TemporaryDirectory() as cache:
             cold += whole_process(run_args, cache, 1)
     with tempfile.TemporaryDirectory() as cache:
         whole_process(run_args + ["--scheme", "standard"], cache, 1)
         whole_process(cmp_args, cache, 1)
-        warm = whole_process(run_args, cache, repeats)
-        warm_cmp = whole_process(cmp_args, cache, repeats)
+        warm = whole_process(run_args, cache, 1 if quick else 3)
+        warm_cmp = whole_process(cmp_args, cache, 1 if quick else 3)
     result["startup"] = {"run_cold_s": cold, "run_warm_s": warm, "compare_plastic_warm_s": warm_cmp}
     log("frames ...")
     result["frames"] = run_worker("frames", n_frames=10 if quick else 30)
     log("memory ...")
     result["memory"] = run_worker("memory", cells=64 if quick else 256)
+    result["wall_s"] = time.perf_counter() - t_start
+    log("done")
 
     (args.out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
     (args.out / "bench.md").write_text(markdown(result))
@@ -400,52 +443,122 @@ def main() -> int:
     return 0
 
 
+def _mups(values: list[float]) -> list[float]:
+    return [v / 1e6 for v in values]
+
+
+def _rec(block: dict) -> str:
+    """The fastest package path of a throughput block (by median)."""
+    return max(block["paths"], key=lambda p: med(block["paths"][p]["updates_per_s"]))
+
+
 def markdown(r: dict) -> str:
     m = r["machine"]
+    changes = m.get("package_changes")
     lines = ["# Benchmark results", "",
              f"Machine: {m['processor']}, {m['cpus']} CPUs, {m['platform']}; Python {m['python']}, "
-             f"Taichi {m['taichi']}, {m['arch']}. Command: `{r['command']}`.", "",
-             "## The paper's problem (cantilever-plastic, 256 points, 8000 steps to t = 1 s, f64, 1 thread)", "",
-             "| scheme | kernel path | stepping time (s), median | spread | faster than real time |",
-             "|---|---|---|---|---|"]
+             f"Taichi {m['taichi']}, {m['arch']}. Package: commit {m.get('commit', '?')}"
+             + (f" with local changes ({'; '.join(changes)})" if changes else "")
+             + f". Command: `{r['command']}`" + (f", {r['wall_s'] / 60:.1f} min." if "wall_s" in r else "."), ""]
+
+    v = r["verify"]
+    lines += [f"## Atomic-add references against the package ({v['steps']} steps, f64, 1 thread)", "",
+              "`reference_bases.py` (mpm88-style, interior weights, no walls) against "
+              "`build_solver(cfg, Method(basis=...))`. free-block: h = 0.125 m, yield 2 kPa, "
+              "initial velocity (1 + 0.8 sin 2y, -0.5 + 0.6 cos 3x) m/s; cantilever: the paper's "
+              "plastic beam with `support=free` (falls under the ramped gravity).", "",
+              "| problem | basis | package path | points | max displacement (m) | max position diff. (m) "
+              "| max velocity diff. / max velocity | max stress diff. / max stress | yielding |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for row in v["results"]:
+        lines.append(f"| {row['case']} | {row['basis']} | {row['path']} | {row['n_points']} | "
+                     f"{row['max_displacement_m']:.3g} | {row['max_dx_m']:.2e} | "
+                     f"{row['max_dv_mps'] / row['max_v_mps']:.2e} | "
+                     f"{row['max_dstress_pa'] / row['max_stress_pa']:.2e} | "
+                     f"{100 * row['yielding_fraction']:.0f} % |")
+
+    one = [b for b in r["throughput"] if b["threads"] == 1]
+    two = [b for b in r["throughput"] if b["threads"] == 2]
+    lines += ["", "## Throughput, 1 thread (million point-updates per second; median, min-max over 3 repeats)", "",
+              "Plastic cantilever scaled up (h = 0.5 m, 2x2 points per cell, N = 16 n^2), MUSL, FLIP, "
+              "standard integration, f64. `fused`: serial multi-step kernel; `scatter`: one parallel "
+              "kernel per pass, atomic adds; `coloured`: binned by stencil, S x S colours, no float "
+              "atomics; reference: `reference_bases.py`, same worker. Ratios against the reference.", "",
+              "| basis | points | fused | scatter | coloured | reference | default path | default / ref. "
+              "| fastest path | fastest / ref. |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for b in one:
+        cells = []
+        for p in PATHS:
+            if p in b["paths"]:
+                u = _mups(b["paths"][p]["updates_per_s"])
+                cells.append(f"{med(u):.2f} ({spread(u)})")
+            else:
+                cells.append("-")
+        ru = _mups(b["reference"]["updates_per_s"])
+        d = b["default_path"]
+        best = _rec(b)
+        rmed = med(ru)
+        dcell = f"{med(b['paths'][d]['updates_per_s']) / 1e6 / rmed:.2f}" if d in b["paths"] else "-"
+        lines.append(f"| {b['basis']} | {b['n_points']} | " + " | ".join(cells)
+                     + f" | {rmed:.2f} ({spread(ru)}) | {d} | {dcell} | {best} | "
+                     f"{med(b['paths'][best]['updates_per_s']) / 1e6 / rmed:.2f} |")
+    if two:
+        lines += ["", "## Throughput, 2 threads (the second vCPU is shared: read the spreads)", "",
+                  "| basis | points | fused | coloured | reference | default path | default / ref. "
+                  "| fastest path | fastest / ref. |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for b in two:
+            cells = []
+            for p in ("fused", "coloured"):
+                u = _mups(b["paths"][p]["updates_per_s"])
+                cells.append(f"{med(u):.2f} ({spread(u)})")
+            ru = _mups(b["reference"]["updates_per_s"])
+            d, best, rmed = b["default_path"], _rec(b), med(ru)
+            lines.append(f"| {b['basis']} | {b['n_points']} | " + " | ".join(cells)
+                         + f" | {rmed:.2f} ({spread(ru)}) | {d} | "
+                         f"{med(b['paths'][d]['updates_per_s']) / 1e6 / rmed:.2f} | {best} | "
+                         f"{med(b['paths'][best]['updates_per_s']) / 1e6 / rmed:.2f} |")
+    lines += ["", "## Compile times of the throughput kernels (s, first launch in a worker, "
+              "warm or cold offline cache as found)", "",
+              "| threads | basis | points | fused | scatter | coloured | reference (compile + 1 step) |",
+              "|---|---|---|---|---|---|---|"]
+    for b in r["throughput"]:
+        cells = [f"{b['paths'][p]['compile_s']:.1f}" if p in b["paths"] else "-" for p in PATHS]
+        lines.append(f"| {b['threads']} | {b['basis']} | {b['n_points']} | " + " | ".join(cells)
+                     + f" | {b['reference']['compile_and_step_s']:.1f} |")
+
+    lines += ["", "## The paper's problem (cantilever-plastic, 256 points, 8000 steps to t = 1 s, f64, 1 thread)", "",
+              f"Time of `solver.advance(cfg.total_steps); solver.sync()` after `solver.compile()`, median "
+              f"of the repeats (target <= {PAPER_TARGET_S} s); compile: `solver.compile()` in the worker.", "",
+              "| method | basis | update | transfer | integration | path | stepping time (s) | spread "
+              "| faster than real time | compile (s) | tip deflection (m) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in r["paper"]["results"]:
         t = med(row["times_s"])
-        lines.append(f"| {row['scheme']} | {row['kernel_path']} | {t:.3f} | {spread(row['times_s'])} | "
-                     f"{row['simulated_s'] / t:.1f}x |")
-    lines += ["", "## f32 against f64 on the paper's problem", "",
-              "| scheme | tip f64 (m) | tip f32 (m) | rel. diff. | sxx max f64 (Pa) | sxx max f32 (Pa) | rel. diff. |",
-              "|---|---|---|---|---|---|---|"]
-    for a, b in zip(r["paper"]["results"], r["paper_f32"]["results"]):
-        s64, s32 = a["stress_extremes"]["sxx"][1], b["stress_extremes"]["sxx"][1]
-        lines.append(f"| {a['scheme']} | {a['tip_deflection']:.6g} | {b['tip_deflection']:.6g} | "
-                     f"{abs(b['tip_deflection'] / a['tip_deflection'] - 1):.2e} | {s64:.6g} | {s32:.6g} | "
-                     f"{abs(s32 / s64 - 1):.2e} |")
-    lines += ["", "## Throughput (million point-updates per second; median, spread over 3 repeats)", "",
-              "`fused`: serial multi-step kernel; `coloured`: parallel, binned by cell, four colours, "
-              "no float atomics; reference: the atomic-add MUSL of `reference_musl.py`, same worker. "
-              "Ratio: the package's default path over the reference.", "",
-              "| threads | points | scheme | fused | spread | coloured | spread | atomic-add reference | spread | default path | ratio |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for block in r["throughput"]:
-        for row in block["results"]:
-            cells = []
-            for path in ("fused", "coloured"):
-                if path in row["paths"]:
-                    u = [v / 1e6 for v in row["paths"][path]["updates_per_s"]]
-                    cells += [f"{med(u):.2f}", spread(u)]
-                else:
-                    cells += ["-", "-"]
-            ru = [v / 1e6 for v in row["reference_updates_per_s"]]
-            best = med(row["updates_per_s"]) / 1e6
-            lines.append(f"| {block['threads']} | {row['n_points']} | {row['scheme']} | " + " | ".join(cells)
-                         + f" | {med(ru):.2f} | {spread(ru)} | {row['default_path']} | {best / med(ru):.2f} |")
+        a = row["axes"]
+        flag = "" if t <= PAPER_TARGET_S else " (over target)"
+        lines.append(f"| {row['method']} | {a['basis']} | {a['update']} | {a['transfer']} | "
+                     f"{a['integration']} | {row['kernel_path']} | {t:.3f}{flag} | {spread(row['times_s'])} | "
+                     f"{row['simulated_s'] / t:.1f}x | {row['compile_s']:.1f} | {row['tip_deflection']:.5g} |")
+    if "paper_f32" in r:
+        lines += ["", "## f32 against f64 on the paper's problem (linear basis)", "",
+                  "| method | tip f64 (m) | tip f32 (m) | rel. diff. | sxx max f64 (Pa) | sxx max f32 (Pa) | rel. diff. |",
+                  "|---|---|---|---|---|---|---|"]
+        f64 = {row["method"]: row for row in r["paper"]["results"]}
+        for b in r["paper_f32"]["results"]:
+            a = f64[b["method"]]
+            s64, s32 = a["stress_extremes"]["sxx"][1], b["stress_extremes"]["sxx"][1]
+            lines.append(f"| {a['method']} | {a['tip_deflection']:.6g} | {b['tip_deflection']:.6g} | "
+                         f"{abs(b['tip_deflection'] / a['tip_deflection'] - 1):.2e} | {s64:.6g} | {s32:.6g} | "
+                         f"{abs(s32 / s64 - 1):.2e} |")
     bw = {b["threads"]: b for b in r["bandwidth"]}
     bw1 = med(bw[1]["gb_per_s"])
     lines += ["", "## Memory bandwidth and the ceiling it sets", "",
               f"Triad kernel (3 x 256 MiB, f64): {bw1:.2f} GB/s on 1 thread "
               f"(spread {spread(bw[1]['gb_per_s'])}), {med(bw[2]['gb_per_s']):.2f} GB/s on 2 "
               f"(spread {spread(bw[2]['gb_per_s'])}).",
-              f"One MUSL step streams about {MUSL_BYTES_PER_POINT_UPDATE} bytes per point-update "
+              f"One linear MUSL step streams about {MUSL_BYTES_PER_POINT_UPDATE} bytes per point-update "
               f"(counted from the kernels' field accesses), so the single-thread ceiling is about "
               f"{bw1 * 1e9 / MUSL_BYTES_PER_POINT_UPDATE / 1e6:.1f} million point-updates per second."]
     s = r["startup"]
@@ -466,36 +579,43 @@ def markdown(r: dict) -> str:
 
 
 def scaling_plot(r: dict, path: Path) -> None:
+    """Grouped bars: throughput per basis, point count and thread count, every path and the
+    reference."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained", dpi=110)
-    styles = {"standard": "-", "selective": "--", "selective-consistent": ":", "bbar": "-.",
-              "selective-bbar": (0, (1, 3))}
-    for threads, colour, ref_colour in ((1, "tab:blue", "tab:gray"), (2, "tab:orange", "tab:brown")):
-        for scheme in SCHEMES:
-            rows = [row for b in r["throughput"] if b["threads"] == threads
-                    for row in b["results"] if row["scheme"] == scheme]
-            n = [row["n_points"] for row in rows]
-            ax.semilogx(n, [med(row["updates_per_s"]) / 1e6 for row in rows], linestyle=styles[scheme],
-                        marker="o", color=colour,
-                        label=f"taichi_mpm default path, {scheme}, {threads} thread(s)")
-            if scheme == "standard":
-                ax.semilogx(n, [med(row["reference_updates_per_s"]) / 1e6 for row in rows], "-.",
-                            marker="s", color=ref_colour, label=f"atomic-add reference, {threads} thread(s)")
-    for threads, colour in ((1, "tab:green"), (2, "tab:red")):
-        rows = [row for b in r["throughput"] if b["threads"] == threads
-                for row in b["results"] if row["scheme"] == "standard" and "coloured" in row["paths"]]
-        ax.semilogx([row["n_points"] for row in rows],
-                    [med(row["paths"]["coloured"]["updates_per_s"]) / 1e6 for row in rows], "-",
-                    marker="^", color=colour, alpha=0.6, label=f"coloured path, standard, {threads} thread(s)")
-    ax.set_xlabel("material points")
-    ax.set_ylabel("million point-updates per second")
-    ax.set_title(f"MUSL throughput, plastic cantilever, f64, Taichi {r['machine']['taichi']} CPU", fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    groups = [(b["threads"], b["n_points"]) for b in r["throughput"]]
+    groups = sorted(set(groups))
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 4.2), layout="constrained",
+                             dpi=110, squeeze=False, sharey=True)
+    colours = {"fused": "tab:blue", "scatter": "tab:green", "coloured": "tab:orange",
+               "reference": "tab:gray"}
+    width = 0.2
+    for ax, (threads, npts) in zip(axes[0], groups):
+        blocks = {b["basis"]: b for b in r["throughput"] if (b["threads"], b["n_points"]) == (threads, npts)}
+        names = [b for b in BASES if b in blocks]
+        for k, series in enumerate((*PATHS, "reference")):
+            xs, ys, lo, hi = [], [], [], []
+            for i, basis in enumerate(names):
+                b = blocks[basis]
+                rec = b["reference"] if series == "reference" else b["paths"].get(series)
+                if rec is None:
+                    continue
+                u = _mups(rec["updates_per_s"])
+                xs.append(i + (k - 1.5) * width)
+                ys.append(med(u))
+                lo.append(med(u) - min(u))
+                hi.append(max(u) - med(u))
+            ax.bar(xs, ys, width, yerr=[lo, hi], color=colours[series], label=series, capsize=2)
+        ax.set_xticks(range(len(names)), names)
+        ax.set_title(f"{npts:,} points, {threads} thread{'s' if threads > 1 else ''}", fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0][0].set_ylabel("million point-updates per second")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(f"MUSL/FLIP/standard throughput per basis, plastic cantilever, f64, "
+                 f"Taichi {r['machine']['taichi']} CPU", fontsize=10)
     fig.savefig(path)
     plt.close(fig)
 

@@ -31,6 +31,16 @@ class Support(enum.Enum):
     FREE = "free"  # no fixed nodes
 
 
+class RampShape(enum.Enum):
+    """How the body force grows from 0 to its full value over ``ramp_time``."""
+
+    LINEAR = "linear"  # g(t) = g0 t / t_ramp
+    COSINE = "cosine"  # g(t) = g0 (1 - cos(pi t / t_ramp)) / 2, smooth at both ends
+
+
+ENUMS = {"Plane": Plane, "Support": Support, "RampShape": RampShape}
+
+
 @dataclass(frozen=True)
 class Config:
     """All parameters of one run (SI units, per unit thickness).
@@ -50,7 +60,9 @@ class Config:
     plane: Plane = Plane.STRAIN
     # Load and supports.
     gravity: float = 10.0  # m/s^2, acting in -y once ramped up
-    ramp_time: float = 0.5  # s, linear ramp of gravity from 0; 0 = sudden
+    ramp_time: float = 0.5  # s, ramp of gravity from 0; 0 = sudden
+    ramp_shape: RampShape = RampShape.LINEAR
+    load_time: float = 0.0  # - fraction theta of the step at which the body force is evaluated
     support: Support = Support.CLAMPED_LEFT
     damping: float = 0.0  # 1/s, mass-proportional (alpha in dv/dt = ... - alpha v); 0 = undamped
     initial_velocity_x: float = 0.0  # m/s, uniform initial point velocity
@@ -58,6 +70,7 @@ class Config:
     # Discretisation.
     cell_size: float = 0.5  # m, h of the square background cells
     points_per_cell: int = 2  # per direction, at the regular sub-cell centres
+    volume_update: bool = True  # V_p *= 1 + tr(deps) each step; False: V_p = M_p / rho0 throughout
     grid_margin: float = 2.0  # m of empty grid beyond the body on every side
     flip_fraction: float = 0.99  # - FLIP share of the 'blend' velocity transfer (1 FLIP, 0 PIC)
     # Time.
@@ -85,6 +98,9 @@ class Config:
         if not (1 <= self.points_per_cell <= 8):
             raise ConfigError(f"parameter 'points_per_cell' = {self.points_per_cell!r} is out of "
                               "range: must be an integer in [1, 8]")
+        if not (math.isfinite(self.load_time) and 0.0 <= self.load_time <= 1.0):
+            raise ConfigError(f"parameter 'load_time' = {self.load_time!r} is out of range: "
+                              "must be in [0, 1] (fraction of the step)")
         if not 0.0 <= self.flip_fraction <= 1.0:
             raise ConfigError(f"parameter 'flip_fraction' = {self.flip_fraction!r} is out of range: "
                               "must be in [0, 1]")
@@ -221,13 +237,16 @@ PARAMETER_HELP: dict[str, str] = {
     "yield_stress": "von Mises yield stress sigma_0 [Pa]; inf = linear elastic",
     "plane": "out-of-plane idealisation: strain | stress",
     "gravity": "body force per unit mass after the ramp, acting in -y [m/s^2]",
-    "ramp_time": "duration of the linear gravity ramp [s]; 0 = sudden load",
+    "ramp_time": "duration of the gravity ramp [s]; 0 = sudden load",
+    "ramp_shape": "shape of the gravity ramp: linear | cosine (g0 (1 - cos(pi t / ramp_time)) / 2)",
+    "load_time": "fraction of the step at which the body force is evaluated [-], in [0, 1]",
     "support": "boundary condition: clamped-left | free",
     "damping": "mass-proportional damping alpha [1/s] (quasi-static runs); 0 = undamped",
     "initial_velocity_x": "uniform initial velocity, x [m/s]",
     "initial_velocity_y": "uniform initial velocity, y [m/s]",
     "cell_size": "background cell size h [m]",
     "points_per_cell": "material points per cell per direction [-]",
+    "volume_update": "update point volumes with the strain (true) or keep V_p = M_p / rho0 (false)",
     "grid_margin": "empty grid beyond the body on every side [m]",
     "flip_fraction": "FLIP share of the 'blend' transfer [-], in [0, 1] (1 FLIP, 0 PIC)",
     "t_end": "simulated time [s]",
@@ -245,8 +264,15 @@ def parse_value(name: str, text: str) -> object:
         raise ConfigError(f"unknown parameter '{name}'{suggest(name, types)}; "
                           "see 'taichi-mpm list'")
     kind = types[name]
-    if kind == "Plane" or kind == "Support":
-        enum_type = Plane if kind == "Plane" else Support
+    if kind == "bool":
+        lowered = text.strip().lower()
+        if lowered in ("true", "1", "yes", "on"):
+            return True
+        if lowered in ("false", "0", "no", "off"):
+            return False
+        raise ConfigError(f"parameter '{name}' = {text!r} is not valid: must be true or false")
+    if kind in ENUMS:
+        enum_type = ENUMS[kind]
         try:
             return enum_type(text)
         except ValueError:
@@ -272,6 +298,10 @@ def coerce(name: str, value: object) -> object:
         raise ConfigError(f"unknown parameter '{name}'{suggest(name, types)}; "
                           "see 'taichi-mpm list'")
     kind = types[name]
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"parameter '{name}' = {value!r} is not valid: must be true or false")
+        return value
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"parameter '{name}' = {value!r} is not an integer")
@@ -280,7 +310,7 @@ def coerce(name: str, value: object) -> object:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"parameter '{name}' = {value!r} is not a number")
         return float(value)
-    if isinstance(value, (Plane, Support)):
+    if isinstance(value, tuple(ENUMS.values())):
         return value
     raise ConfigError(f"parameter '{name}' = {value!r} is not valid")
 

@@ -333,7 +333,11 @@ class Solver:
 
     @ti.func
     def _body_force(self, x, step):
-        return self.load.value(x, step * self.dt)
+        """b at x at the time the step evaluates it: t_n + load_time dt."""
+        t = step * self.dt
+        if ti.static(self.config.load_time != 0.0):
+            t = (step + self.config.load_time) * self.dt
+        return self.load.value(x, t)
 
     # ----- contributions of one point to one node -----
     @ti.func
@@ -515,7 +519,8 @@ class Solver:
                     s.diss_p[p] += d
                     s.epsp_p[p] += d / (V * self._sigma_0)
             s.sigma_p[p] = new
-            s.V_p[p] = V * (1.0 + de[0] + de[1])
+            if ti.static(self.config.volume_update):
+                s.V_p[p] = V * (1.0 + de[0] + de[1])
         if ti.static(move):
             dx *= self.dt
             s.wg_p[p] += s.M_p[p] * self._body_force(s.x_p[p], step).dot(dx)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Config, ConfigError, Support, suggest
+from ..config import Config, ConfigError, RampShape, Support, suggest
 from ..engine.solver import KernelPath, Solver
 from ..engine.state import GridSpec, State
 from ..method import Method
@@ -38,6 +38,10 @@ QUASISTATIC_RAMP = 0.75  # s
 QUASISTATIC_DAMPING = 60.0  # 1/s
 QUASISTATIC_END = 1.5  # s
 
+# the reading of the paper's text that reproduces its Fig. 2 (study readings, README): a half-cosine
+# load ramp, constant point volumes V_p = M_p / rho0, dt = 1e-4 s, body force at mid-step
+PAPER_READING = dict(ramp_shape=RampShape.COSINE, volume_update=False, dt=1.0e-4, load_time=0.5)
+
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("cantilever-elastic",
              "paper's beam: 8 m x 2 m, h = 0.5 m, 2x2 points/cell, E = 10 MPa, nu = 0, "
@@ -45,6 +49,13 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("cantilever-plastic",
              "paper's beam with von Mises perfect plasticity, sigma_0 = 4 kPa",
              Config(yield_stress=PAPER_PLASTIC_YIELD_STRESS)),
+    Scenario("cantilever-elastic-paper",
+             "paper's elastic beam under the reading that reproduces its Fig. 2: half-cosine "
+             "ramp, constant point volume, dt = 1e-4 s, body force at mid-step",
+             Config(**PAPER_READING)),
+    Scenario("cantilever-plastic-paper",
+             "paper's elastoplastic beam (sigma_0 = 4 kPa) under the reading that reproduces "
+             "its Fig. 2 to the pascal", Config(yield_stress=PAPER_PLASTIC_YIELD_STRESS, **PAPER_READING)),
     Scenario("cantilever-quasistatic",
              "paper's elastic beam loaded quasi-statically: ramp over 0.75 s, mass-proportional "
              "damping 60 1/s (about critical for the first mode), t = 1.5 s",
@@ -152,5 +163,5 @@ def build_solver(config: Config, method: Method | Integration | None = None, pat
     points = seed_points(config)
     state = State(len(points["x0"]), grid)
     state.load(points, free_dofs(config, grid))
-    return Solver(config, method, state, GravityRamp(config.gravity, config.ramp_time),
-                  path=path, dt=dt)
+    load = GravityRamp(config.gravity, config.ramp_time, config.ramp_shape is RampShape.COSINE)
+    return Solver(config, method, state, load, path=path, dt=dt)

@@ -138,9 +138,12 @@ class PlaneModel:
         omega, phi = self._modes
         t = np.atleast_1d(np.asarray(t, dtype=float))
         ramp_time = self.config.ramp_time
+        shape = self.config.ramp_shape.value
         ramp = np.clip(t / ramp_time, 0.0, 1.0) if ramp_time > 0 else np.ones_like(t)
+        if shape == "cosine" and ramp_time > 0:
+            ramp = 0.5 * (1.0 - np.cos(np.pi * ramp))
         g = self.config.gravity
         modal_static = (phi.T @ (F * g)) / omega ** 2  # static participation of each mode
         tip = phi[self._tip_dof(), :]
-        correction = ramp_response(omega[None, :], t[:, None], ramp_time) - ramp[:, None]
+        correction = ramp_response(omega[None, :], t[:, None], ramp_time, shape) - ramp[:, None]
         return ramp * self.tip_deflection_static() + (correction * tip * modal_static).sum(axis=1)

@@ -42,12 +42,13 @@ class Cantilever:
     poisson_ratio: float  # -
     gravity: float  # m/s^2
     ramp_time: float  # s
+    ramp_shape: str = "linear"  # or "cosine"
 
     @classmethod
     def from_config(cls, config: Config) -> "Cantilever":
         """The beam of a cantilever configuration."""
         return cls(config.length, config.height, config.density, config.youngs_modulus,
-                   config.poisson_ratio, config.gravity, config.ramp_time)
+                   config.poisson_ratio, config.gravity, config.ramp_time, config.ramp_shape.value)
 
     # ----- section and load -----
     @property
@@ -111,18 +112,39 @@ class Cantilever:
         """Undamped tip deflection under the ramped load at times t (s), m."""
         omega, tip_phi, modal_static = self._modes
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        factor = ramp_response(omega[None, :], t[:, None], self.ramp_time)
+        factor = ramp_response(omega[None, :], t[:, None], self.ramp_time, self.ramp_shape)
         return (factor * (tip_phi * modal_static)[None, :]).sum(axis=1)
 
 
-def ramp_response(omega: np.ndarray, t: np.ndarray, ramp_time: float) -> np.ndarray:
+def ramp_response(omega: np.ndarray, t: np.ndarray, ramp_time: float,
+                  shape: str = "linear") -> np.ndarray:
     """Response of an undamped oscillator to a load ramped 0 -> 1 over ramp_time, then held,
-    as a fraction of its static response."""
+    as a fraction of its static response; ``shape`` 'linear' or 'cosine' ((1 - cos(pi t / T)) / 2)."""
     if ramp_time <= 0.0:
         return 1.0 - np.cos(omega * t)
+    if shape == "cosine":
+        return cosine_ramp_response(omega, t, ramp_time)
     during = t / ramp_time - np.sin(omega * t) / (omega * ramp_time)
     after = 1.0 - (np.sin(omega * t) - np.sin(omega * (t - ramp_time))) / (omega * ramp_time)
     return np.where(t <= ramp_time, during, after)
+
+
+def cosine_ramp_response(omega: np.ndarray, t: np.ndarray, ramp_time: float) -> np.ndarray:
+    """u / u_static of u'' + w^2 u = w^2 f(t), f = (1 - cos(W t)) / 2 up to T = ramp_time
+    (W = pi / T), then 1; from rest. During the ramp u = (1 - r cos(W t) + (r - 1) cos(w t)) / 2
+    with r = w^2 / (w^2 - W^2); after it a free vibration about 1 from the state at T."""
+    omega, t = np.broadcast_arrays(np.asarray(omega, float), np.asarray(t, float))
+    W = np.pi / ramp_time
+    r = omega ** 2 / (omega ** 2 - W ** 2)  # the load is never resonant here (W << w_1)
+
+    def during(s):
+        return 0.5 * (1.0 - r * np.cos(W * s) + (r - 1.0) * np.cos(omega * s))
+
+    u_T = during(ramp_time)
+    v_T = 0.5 * (r * W * np.sin(W * ramp_time) - (r - 1.0) * omega * np.sin(omega * ramp_time))
+    tau = t - ramp_time
+    after = 1.0 + (u_T - 1.0) * np.cos(omega * tau) + v_T / omega * np.sin(omega * tau)
+    return np.where(t <= ramp_time, during(t), after)
 
 
 @lru_cache(maxsize=16)  # the beam is frozen (hashable); one eigensolution per beam
