@@ -142,7 +142,7 @@ def worker_throughput(threads: int, cells: int, basis: str, paths: list[str], re
     return out
 
 
-def worker_verify(steps: int) -> dict:
+def worker_verify(steps: int, quick: bool = False) -> dict:
     """Package (default path, and scatter) against the atomic-add reference, no walls."""
     ti = _init(1)
     import numpy as np
@@ -154,25 +154,26 @@ def worker_verify(steps: int) -> dict:
     from taichi_mpm.problems.registry import grid_spec
 
     cases = {
-        # free block, h = 0.125 m (512 points), sheared initial velocity, yield 2 kPa
-        "free-block": (get_scenario("free-block").config.replace(cell_size=0.125, yield_stress=2.0e3),
-                       True),
-        # the paper's plastic beam with the clamp removed: falls under the ramped gravity
-        "cantilever-plastic, support free": (
-            get_scenario("cantilever-plastic").config.replace(support=Support.FREE), False),
+        # free block, h = 0.125 m (512 points), no gravity, yield 2 kPa
+        "free-block": get_scenario("free-block").config.replace(cell_size=0.125, yield_stress=2.0e3),
+        # the paper's plastic beam with the clamp removed (256 points), ramped gravity
+        "cantilever-plastic, support free": get_scenario("cantilever-plastic").config.replace(
+            support=Support.FREE),
     }
+    if quick:
+        del cases["cantilever-plastic, support free"]
     out = {"steps": steps, "results": []}
-    for case, (cfg, shear) in cases.items():
+    for case, cfg in cases.items():
         for basis in BASES:
-            for path in ("fused", "scatter") if case == "free-block" else ("fused",):
+            for path in ("fused",) if quick or case != "free-block" else ("fused", "scatter"):
                 solver = build_solver(cfg, parse_method(basis), path=KernelPath(path))
                 x0 = solver.state.x_p.to_numpy()
                 ref = from_config(basis, cfg, solver)
-                if shear:
-                    v0 = np.stack([1.0 + 0.8 * np.sin(2.0 * x0[:, 1]),
-                                   -0.5 + 0.6 * np.cos(3.0 * x0[:, 0])], axis=1)
-                    solver.state.v_p.from_numpy(v0)
-                    ref.v.from_numpy(v0)
+                # a sheared, non-uniform initial velocity (m/s), so that the points strain and yield
+                v0 = np.stack([1.0 + 0.8 * np.sin(2.0 * x0[:, 1]),
+                               -0.5 + 0.6 * np.cos(3.0 * x0[:, 0])], axis=1)
+                solver.state.v_p.from_numpy(v0)
+                ref.v.from_numpy(v0)
                 solver.advance(steps)
                 for _ in range(steps):
                     ref.step()
@@ -338,7 +339,8 @@ def machine() -> dict:
 
     info = {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(), "python": platform.python_version(),
-            "taichi": ".".join(map(str, ti.__version__)), "arch": "cpu (x64 LLVM)"}
+            "taichi": ".".join(map(str, ti.__version__)), "arch": "cpu (x64 LLVM)",
+            "loadavg_at_start": os.getloadavg()}
     if os.environ.get("TAICHI_MPM_BENCH_SOURCE"):  # e.g. a `git archive` export of a commit
         info["commit"] = os.environ["TAICHI_MPM_BENCH_SOURCE"]
         return info
@@ -385,7 +387,7 @@ def main() -> int:
         print(f"[{time.perf_counter() - t_start:6.0f} s] {msg}", file=sys.stderr, flush=True)
 
     log("reference check ...")
-    result["verify"] = run_worker("verify", steps=100 if quick else 400)
+    result["verify"] = run_worker("verify", steps=100 if quick else 400, quick=quick)
     log("throughput ...")
     result["throughput"] = []
     for basis in BASES:
@@ -434,6 +436,7 @@ def main() -> int:
     log("memory ...")
     result["memory"] = run_worker("memory", cells=64 if quick else 256)
     result["wall_s"] = time.perf_counter() - t_start
+    result["machine"]["loadavg_at_end"] = os.getloadavg()
     log("done")
 
     (args.out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -459,21 +462,25 @@ def markdown(r: dict) -> str:
              f"Machine: {m['processor']}, {m['cpus']} CPUs, {m['platform']}; Python {m['python']}, "
              f"Taichi {m['taichi']}, {m['arch']}. Package: commit {m.get('commit', '?')}"
              + (f" with local changes ({'; '.join(changes)})" if changes else "")
-             + f". Command: `{r['command']}`" + (f", {r['wall_s'] / 60:.1f} min." if "wall_s" in r else "."), ""]
+             + f". Command: `{r['command']}`" + (f", {r['wall_s'] / 60:.1f} min" if "wall_s" in r else "")
+             + (f"; load average (1, 5, 15 min) {', '.join(f'{x:.2f}' for x in m['loadavg_at_start'])} at the "
+                f"start, {', '.join(f'{x:.2f}' for x in m['loadavg_at_end'])} at the end"
+                if "loadavg_at_end" in m else "") + ".", ""]
 
     v = r["verify"]
     lines += [f"## Atomic-add references against the package ({v['steps']} steps, f64, 1 thread)", "",
               "`reference_bases.py` (mpm88-style, interior weights, no walls) against "
               "`build_solver(cfg, Method(basis=...))`. free-block: h = 0.125 m, yield 2 kPa, "
               "initial velocity (1 + 0.8 sin 2y, -0.5 + 0.6 cos 3x) m/s; cantilever: the paper's "
-              "plastic beam with `support=free` (falls under the ramped gravity).", "",
+              "plastic beam with `support=free` (ramped gravity), the same initial velocity. Relative "
+              "differences: the largest difference over the largest value (all points, all components).", "",
               "| problem | basis | package path | points | max displacement (m) | max position diff. (m) "
-              "| max velocity diff. / max velocity | max stress diff. / max stress | yielding |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "| velocity diff. (rel.) | max stress (Pa) | stress diff. (rel.) | yielding now |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for row in v["results"]:
         lines.append(f"| {row['case']} | {row['basis']} | {row['path']} | {row['n_points']} | "
                      f"{row['max_displacement_m']:.3g} | {row['max_dx_m']:.2e} | "
-                     f"{row['max_dv_mps'] / row['max_v_mps']:.2e} | "
+                     f"{row['max_dv_mps'] / row['max_v_mps']:.2e} | {row['max_stress_pa']:.4g} | "
                      f"{row['max_dstress_pa'] / row['max_stress_pa']:.2e} | "
                      f"{100 * row['yielding_fraction']:.0f} % |")
 

@@ -233,10 +233,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write checkpoint.npz every T seconds of simulated time (0 = never)")
     _add_backend(p_res)
     p_study = sub.add_parser("study", formatter_class=fmt,
-                             help="verification study: convergence, stability, timestep, grid-crossing "
-                                  "or bases")
+                             help="verification study: convergence, stability, timestep, grid-crossing, "
+                                  "bases or readings")
     p_study.add_argument("name", choices=("convergence", "stability", "timestep", "grid-crossing",
-                                          "bases"))
+                                          "bases", "readings"))
     p_study.add_argument("--out", type=Path, required=True, help="output folder")
     p_study.add_argument("--schemes", default=None,
                          help="comma-separated integration rules (default: all five)")

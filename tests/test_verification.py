@@ -77,7 +77,7 @@ def test_selective_halves_the_shear_profile_error(two_levels):
 
 
 def test_stability_at_h_025_to_three_seconds():
-    result = stability(cell_sizes=(0.25,))
+    result = stability(cell_sizes=(0.25,), include_plastic=False)
     verdict = {r["method"]: r for r in result["rows"]}
     # the paper's non-symmetric selective scheme blows up (measured at t = 1.04 s);
     # the standard and the consistent selective schemes stay bounded

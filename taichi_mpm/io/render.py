@@ -260,7 +260,7 @@ def _save(fig: plt.Figure, path: Path) -> None:
 def study_figure(result: dict, path: Path) -> None:
     """The plot of a verification study (see :mod:`taichi_mpm.verify.studies`)."""
     rows = result["rows"]
-    schemes = list(dict.fromkeys(r["method"] for r in rows))
+    schemes = list(dict.fromkeys(r["method"] for r in rows if "method" in r))
     name = result["study"]
     if name == "convergence":
         fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), layout="constrained", dpi=DPI)
@@ -333,8 +333,26 @@ def study_figure(result: dict, path: Path) -> None:
         axes[2].set_ylabel("s")
         fig.suptitle("The paper's elastic cantilever A/B on every basis, h = "
                      f"{rows[0]['cell_size']:g} m, t = 1 s (colour: basis)")
+    elif name == "readings":
+        fig, ax = plt.subplots(figsize=(13, 5.0), layout="constrained", dpi=DPI)
+        labels = [f"{r['ramp_shape']}, V {'upd' if r['volume_update'] else 'const'}, "
+                  f"theta {r['load_time']:g}, dt {r['dt']:g}, {r['update']}" for r in rows]
+        x = np.arange(len(rows))
+        ax.bar(x - 0.2, [100 * r["max_distance"] for r in rows], 0.4, label="all twelve extremes")
+        ax.bar(x + 0.2, [100 * r["max_distance_robust"] for r in rows], 0.4,
+               label="the eight robust ones")
+        ax.set_yscale("log")
+        ax.set_xticks(x, labels, rotation=90, fontsize=5.5)
+        ax.set_ylabel("largest relative distance to Fig. 2 (%)")
+        ax.grid(alpha=0.3, axis="y", which="both")
+        ax.legend(fontsize=8)
+        ax.set_title("Readings of the paper's text against its Fig. 2 (elastoplastic beam, t = 1 s; "
+                     "standard and selective), best first", fontsize=10)
     elif name == "stability":
-        fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained", dpi=DPI)
+        fig, axes = plt.subplots(1, 3 if result.get("plastic") else 1,
+                                 figsize=(17, 4.4) if result.get("plastic") else (7.5, 4.2),
+                                 layout="constrained", dpi=DPI, squeeze=False)
+        ax = axes[0, 0]
         labels = [f"{r['method']}\nh = {r['cell_size']:g} m" for r in rows]
         values = [max(r["energy_error_max"], 1e-8) for r in rows]
         colours = ["tab:green" if r["bounded"] else "tab:red" for r in rows]
@@ -346,6 +364,22 @@ def study_figure(result: dict, path: Path) -> None:
         ax.set_title(f"Stability, undamped elastic cantilever to t = {rows[0]['t_end']:g} s "
                      "(green: bounded, red: not)", fontsize=10)
         ax.legend(fontsize=8)
+        if result.get("plastic"):
+            for s in result["plastic"]["series"]:
+                style = "-" if s["reading"] == "default" else "--"
+                label = f"{s['method']} ({s['reading']} reading)"
+                axes[0, 1].plot(s["t"], s["sxy_max"], style, lw=1.0, label=label)
+                axes[0, 2].plot(s["t"], s["tip"], style, lw=1.0, label=label)
+            axes[0, 1].axhline(0.0, color="k", lw=0.6)
+            axes[0, 1].set_xlabel("time t (s)")
+            axes[0, 1].set_ylabel(r"largest $\sigma_{xy}$ (Pa; > 0 is wrong-signed)")
+            axes[0, 1].set_title("Elastoplastic beam, h = 0.5 m, undamped", fontsize=10)
+            axes[0, 2].set_xlabel("time t (s)")
+            axes[0, 2].set_ylabel("tip deflection (m)")
+            axes[0, 2].set_title("Elastoplastic beam: tip deflection", fontsize=10)
+            for a in axes[0, 1:]:
+                a.grid(alpha=0.3)
+                a.legend(fontsize=6)
     else:
         fig, ax = plt.subplots(figsize=(6.5, 4.0), layout="constrained", dpi=DPI)
         values = [r["largest_stable_fraction"] or 0.0 for r in rows]

@@ -107,8 +107,9 @@ def convergence(cell_sizes: Sequence[float] = CONVERGENCE_CELL_SIZES,
 
 def stability(cell_sizes: Sequence[float] = STABILITY_CELL_SIZES,
               methods: Sequence[Method] | None = None, t_end: float = STABILITY_END,
-              base: Config | None = None) -> dict:
-    """Undamped elastic cantilever run long: does each method stay bounded?"""
+              base: Config | None = None, include_plastic: bool = True) -> dict:
+    """Undamped elastic cantilever run long: does each method stay bounded? With
+    ``include_plastic``, also :func:`plastic_stability` (the elastoplastic beam to 1.6 s)."""
     base = (base or get_scenario("cantilever-elastic").config).replace(t_end=t_end)
     rows = []
     for method in methods or rules():
@@ -128,7 +129,8 @@ def stability(cell_sizes: Sequence[float] = STABILITY_CELL_SIZES,
                          "points_off_grid": bool(run["failure"] and "left the grid" in run["failure"][1]),
                          "wall_time_s": run["wall_time_s"]})
             log.info("stability %s h=%g: %s", method.label, h, rows[-1])
-    return {"study": "stability", "scenario": "cantilever-elastic", "rows": rows,
+    plastic = plastic_stability() if include_plastic else None
+    return {"study": "stability", "scenario": "cantilever-elastic", "rows": rows, "plastic": plastic,
             "criterion": f"no failure and |balance error| < {STABLE_ENERGY_ERROR:g} of the "
                          f"largest work of gravity at every output up to t = {t_end:g} s"}
 
@@ -314,14 +316,126 @@ def bases(methods: Sequence[Method] | None = None, cell_sizes: Sequence[float] =
                          "sigma_xy > 0 is wrong-signed (load down, y up)"}
 
 
+# the paper's Fig. 2 (elastoplastic beam, t = 1 s): sxx min/max, sxy min/max, Mises min/max, Pa
+PAPER_FIG2 = {"standard": (-12151.0, 12051.0, -1916.0, 715.0, 22.0, 3965.0),
+              "selective": (-13192.0, 13094.0, -1666.0, 245.0, 72.0, 3989.0)}
+EXTREMES = ("sxx_min", "sxx_max", "sxy_min", "sxy_max", "mises_min", "mises_max")
+ROBUST = ("sxx_min", "sxx_max", "sxy_min", "mises_max")  # the four that do not swing with dt
+READING_DTS = (5e-5, 1e-4, 1.25e-4, 2e-4)
+
+
+def _extremes(snap) -> dict[str, float]:
+    from .diagnostics import mises
+
+    m = mises(snap.stress)
+    return dict(zip(EXTREMES, (float(snap.stress[:, 0].min()), float(snap.stress[:, 0].max()),
+                               float(snap.stress[:, 3].min()), float(snap.stress[:, 3].max()),
+                               float(m.min()), float(m.max()))))
+
+
+def readings(methods: Sequence[Method] | None = None, dts: Sequence[float] = READING_DTS,
+             updates: Sequence[str] = ("musl", "usl")) -> dict:
+    """The details the paper's text leaves open, against its Fig. 2.
+
+    For every combination of ramp shape (linear, cosine), point-volume update (on, off), load
+    time (start, middle of the step), time step and update order, the standard and selective
+    schemes run the elastoplastic beam to t = 1 s; each reading's six extremes per scheme and its
+    largest relative distance to the paper's values (over all twelve, and over the eight robust
+    ones: sxx min/max, sxy min, Mises max)."""
+    from ..config import RampShape
+    from ..method import parse_method
+
+    base = get_scenario("cantilever-plastic").config
+    rules = [m.integration.label for m in methods] if methods else list(PAPER_FIG2)
+    rows = []
+    for ramp in (RampShape.LINEAR, RampShape.COSINE):
+        for volume in (True, False):
+            for theta in (0.0, 0.5):
+                for dt in dts:
+                    for update in updates:
+                        cfg = base.replace(ramp_shape=ramp, volume_update=volume, load_time=theta,
+                                           dt=dt)
+                        row = {"ramp_shape": ramp.value, "volume_update": volume,
+                               "load_time": theta, "dt": dt, "update": update}
+                        worst = worst_robust = 0.0
+                        for rule in rules:
+                            method = parse_method(rule if update == "musl" else f"{update}+{rule}")
+                            run = _run(cfg, method)
+                            ext = _extremes(run["snapshot"])
+                            for key, value in ext.items():
+                                row[f"{rule}_{key}"] = value
+                            if rule in PAPER_FIG2:
+                                dist = {k: abs(ext[k] / p - 1) for k, p in zip(EXTREMES, PAPER_FIG2[rule])}
+                                worst = max(worst, max(dist.values()))
+                                worst_robust = max(worst_robust, max(dist[k] for k in ROBUST))
+                        row["max_distance"] = worst
+                        row["max_distance_robust"] = worst_robust
+                        log.info("readings %s", row)
+                        rows.append(row)
+    rows.sort(key=lambda r: r["max_distance"])
+    return {"study": "readings", "scenario": "cantilever-plastic", "paper": PAPER_FIG2,
+            "rows": rows,
+            "criterion": "largest relative distance to the paper's Fig. 2 extremes at t = 1 s "
+                         "(all twelve; robust: sxx min/max, sxy min, Mises max of both schemes)"}
+
+
+PLASTIC_STABILITY_END = 1.6  # s
+PLASTIC_STABILITY_METHODS = ("standard", "selective", "selective-consistent", "usl+selective")
+
+
+def plastic_stability(t_end: float = PLASTIC_STABILITY_END, dts: Sequence[float] = READING_DTS) -> dict:
+    """The undamped elastoplastic beam (h = 0.5) past t = 1 s under the default reading and the
+    paper's: sigma_xy max and the tip against time per method, the time at which sigma_xy max
+    first exceeds +100 Pa (wrong-signed shear growing), and the selective sigma_xy max at
+    t = 1 s against dt under the paper's reading."""
+    from ..method import parse_method
+    from ..problems.registry import PAPER_READING
+
+    series = []
+    base = get_scenario("cantilever-plastic").config.replace(t_end=t_end)
+    for reading, cfg in (("default", base), ("paper", base.replace(**PAPER_READING))):
+        for label in PLASTIC_STABILITY_METHODS:
+            solver = build_solver(cfg, parse_method(label))
+            solver.compile()
+            every = cfg.steps_per_output
+            t, sxy_max, tip = [], [], []
+            failure = None
+            for _ in range(round(t_end / cfg.output_interval)):
+                solver.advance(every)
+                failure = solver.failure()
+                if failure is not None:
+                    break
+                snap = solver.snapshot()
+                t.append(solver.time)
+                sxy_max.append(float(snap.stress[:, 3].max()))
+                tip.append(solver.measure().probe)
+            onset = next((ti_ for ti_, s in zip(t, sxy_max) if s > 100.0 and ti_ > 0.3), None)
+            at_one = sxy_max[int(np.argmin(np.abs(np.array(t) - 1.0)))] if t else math.nan
+            series.append({"reading": reading, "method": label, "t": t, "sxy_max": sxy_max,
+                           "tip": tip, "failure": failure[1] if failure else None,
+                           "failure_t": failure[0] * solver.dt if failure else None,
+                           "sxy_max_at_1s": at_one, "sxy_max_end": sxy_max[-1] if t else math.nan,
+                           "onset_t": onset})
+    dt_rows = []
+    for dt in dts:
+        cfg = get_scenario("cantilever-plastic-paper").config.replace(dt=dt)
+        run = _run(cfg, parse_method("selective"))
+        dt_rows.append({"dt": dt, "selective_sxy_max_at_1s": _extremes(run["snapshot"])["sxy_max"],
+                        "selective_mises_min_at_1s": _extremes(run["snapshot"])["mises_min"]})
+    return {"series": series, "dt_table": dt_rows, "t_end": t_end}
+
+
 STUDIES = {"convergence": convergence, "stability": stability, "timestep": timestep,
-           "grid-crossing": grid_crossing, "bases": bases}
+           "grid-crossing": grid_crossing, "bases": bases, "readings": readings}
 
 
 def markdown(result: dict) -> str:
     """A Markdown table of a study's rows (and the fitted orders for convergence)."""
     rows = result["rows"]
     keys = list(dict.fromkeys(k for r in rows for k in r))
+    if result["study"] == "readings":  # settings, distances, then the twelve extremes
+        keys = ["ramp_shape", "volume_update", "load_time", "dt", "update", "max_distance",
+                "max_distance_robust"] + [k for k in keys if k.startswith(("standard_", "selective_"))]
     def fmt(v: object) -> str:
         if isinstance(v, float):
             return "nan" if math.isnan(v) else f"{v:.4g}"
@@ -335,6 +449,22 @@ def markdown(result: dict) -> str:
         for label, o in result["orders"].items():
             lines.append(f"| {label} | {fmt(o['tip_error_fe'])} | {fmt(o['shear_profile_error'])} "
                          f"| {fmt(o['bending_profile_error'])} |")
+    if result.get("plastic"):
+        pl = result["plastic"]
+        lines += ["", f"Elastoplastic beam, h = 0.5 m, undamped, to t = {pl['t_end']:g} s "
+                  "(default reading and the paper's, README):", "",
+                  "| reading | method | sxy max at 1 s (Pa) | sxy max at the end (Pa) | "
+                  "sxy max first > +100 Pa at t (s) | failure at t (s) | tip at the end (m) |",
+                  "|---|---|---|---|---|---|---|"]
+        for s in pl["series"]:
+            lines.append(f"| {s['reading']} | {s['method']} | {fmt(s['sxy_max_at_1s'])} | "
+                         f"{fmt(s['sxy_max_end'])} | {fmt(s['onset_t']) if s['onset_t'] else 'never'} | "
+                         f"{fmt(s['failure_t']) if s['failure_t'] else '-'} | "
+                         f"{fmt(s['tip'][-1]) if s['tip'] else '-'} |")
+        lines += ["", "Selective (Scheme 2), paper's reading, at t = 1 s against dt:", "",
+                  "| dt (s) | sxy max (Pa) | Mises min (Pa) |", "|---|---|---|"]
+        lines += [f"| {r['dt']:g} | {fmt(r['selective_sxy_max_at_1s'])} | "
+                  f"{fmt(r['selective_mises_min_at_1s'])} |" for r in pl["dt_table"]]
     if "criterion" in result:
         lines += ["", f"Criterion: {result['criterion']}."]
     return "\n".join(lines) + "\n"
