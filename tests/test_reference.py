@@ -35,3 +35,19 @@ def test_ramp_response():
     amplitude = 2 * abs(np.sin(30.5 * 0.25)) / (30.5 * 0.5)
     assert np.isclose(after.max() - 1, amplitude, atol=2e-4)
     assert np.isclose(1 - after.min(), amplitude, atol=2e-4)
+
+
+def test_cosine_ramp_response_solves_the_oscillator():
+    # u'' + w^2 u = w^2 f(t), f = (1 - cos(pi t / T)) / 2 then 1, from rest: integrate it
+    from scipy.integrate import solve_ivp
+
+    w, T = 30.5, 0.5
+    t = np.linspace(0.0, 1.5, 301)
+    f = lambda s: 0.5 * (1.0 - np.cos(np.pi * min(s / T, 1.0)))  # noqa: E731
+    sol = solve_ivp(lambda s, y: [y[1], w * w * (f(s) - y[0])], (0.0, 1.5), [0.0, 0.0],
+                    t_eval=t, rtol=1e-11, atol=1e-13, max_step=1e-3)
+    # the integrator's tolerance (1e-11) bounds the difference
+    np.testing.assert_allclose(ramp_response(w, t, T, "cosine"), sol.y[0], rtol=0, atol=1e-9)
+    # a smooth ramp excites the first mode much less than the linear one (12.8 %)
+    after = ramp_response(w, t[t > 0.6], T, "cosine")
+    assert after.max() - 1 < 0.02
