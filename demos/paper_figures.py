@@ -18,7 +18,25 @@ from taichi_mpm.cli import CliError, init_taichi, parse_methods, parse_schemes
 from taichi_mpm.io.output import atomic_write
 from taichi_mpm.problems.registry import get_scenario
 
-FIGURES = {"elastic": "cantilever-elastic", "plastic": "cantilever-plastic"}
+# both readings of the paper's text: the default, and the one that reproduces its Fig. 2 (README)
+FIGURES = {"elastic": "cantilever-elastic", "plastic": "cantilever-plastic",
+           "elastic-paper": "cantilever-elastic-paper", "plastic-paper": "cantilever-plastic-paper"}
+PAPER_FIG2 = {"standard": (-12151, 12051, -1916, 715, 22, 3965),
+              "selective": (-13192, 13094, -1666, 245, 72, 3989)}
+
+
+def fig2_table(results: dict) -> str:
+    """The paper's Fig. 2 extremes beside ours (schemes the paper has only)."""
+    lines = ["| scheme | | sxx min | sxx max | sxy min | sxy max | Mises min | Mises max |",
+             "|---|---|---|---|---|---|---|---|"]
+    for label, r in results.items():
+        if label not in PAPER_FIG2:
+            continue
+        e = r.summary["stress_extremes"]
+        ours = (e["sxx"][0], e["sxx"][1], e["sxy"][0], e["sxy"][1], e["mises"][0], e["mises"][1])
+        lines.append(f"| {label} | paper | " + " | ".join(f"{v:.0f}" for v in PAPER_FIG2[label]) + " |")
+        lines.append(f"| {label} | this run | " + " | ".join(f"{v:.0f}" for v in ours) + " |")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         results = compare_methods(get_scenario(scenario).config, schemes, scenario, folder,
                                   frames=not args.no_frames)
         table = summary_table(results) + "\n\n" + diagnostics_table(results)
+        if scenario.startswith("cantilever-plastic"):
+            table += "\n\nAgainst the paper's Fig. 2 (Pa, t = 1 s):\n\n" + fig2_table(results)
         print(f"\n{scenario} (t = 1 s)\n{table}")
         report += [f"## {scenario}", "", f"![comparison]({scenario}/comparison.png)", "", table, ""]
     atomic_write(args.out / "summary.md", lambda f: f.write("\n".join(report).encode()))
