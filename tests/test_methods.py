@@ -13,9 +13,13 @@ from taichi_mpm.method.basis import BASES, tabulate
 
 FREE = get_scenario("free-block").config  # no supports, no gravity, uniform velocity (1, -0.5)
 B, U, T, I = (list(AXES[a]) for a in ("basis", "update", "transfer", "integration"))
-# 16 combinations covering every pair of basis, update and transfer; each rule 3-4 times
+# 16 combinations covering every supported pair of basis, update and transfer (apic runs on the
+# B-splines only: linear and gimp get blend there); each rule 3-4 times
 COVERING = [Method(B[i % 4], U[i // 4], T[(i % 4 + i // 4) % 4], I[i % 5]) for i in range(16)]
-ALL = [Method(b, u, t, r) for b in B for u in U for t in T for r in I]
+COVERING = [m if not m.unsupported() else Method(m.basis, m.update, AXES["transfer"].from_label("blend"),
+                                                 m.integration) for m in COVERING]
+ALL = [Method(b, u, t, r) for b in B for u in U for t in T for r in I
+       if not Method(b, u, t, r).unsupported()]
 PLUGIN = Path(__file__).resolve().parents[1] / "demos" / "plugin_gauss_shear.py"
 
 
@@ -29,7 +33,7 @@ def test_method_spelling():
     assert parse_method("selective-consistent+gimp").label == "gimp+selective-consistent"
     for m in ALL:
         assert parse_method(m.label) == m
-    assert len({m.label for m in ALL}) == len(ALL) == 320
+    assert len({m.label for m in ALL}) == len(ALL) == 320 - 2 * 4 * 5  # no apic on linear, gimp
 
 
 @pytest.mark.parametrize("text, fragment", [
@@ -152,7 +156,7 @@ def test_the_defaults_reproduce_the_paper_ab_unchanged(case):
 
 def test_compare_methods_across_every_axis(tmp_path):
     out = tmp_path / "cmp"
-    methods = "standard,gimp,bspline3+selective-consistent,usl+pic"
+    methods = "standard,gimp,bspline3+selective-consistent,usl+pic"  # every axis varies
     assert main(["compare", "cantilever-elastic", "--methods", methods, "--set", "t_end=0.1",
                  "--no-frames", "--out", str(out), "-q"]) == 0
     cmp = json.loads((out / "comparison.json").read_text())
@@ -180,6 +184,9 @@ def test_compare_methods_across_every_axis(tmp_path):
      "give --methods or --schemes, not both"),
     (["compare", "cantilever-elastic", "--methods", "gimp,gimp+standard"], "repeats the method 'gimp'"),
     (["compare", "cantilever-elastic", "--methods", "standard,gimp+xpic"], "unknown label 'xpic'"),
+    (["compare", "cantilever-elastic", "--methods", "standard,gimp+apic"],
+     "transfer 'apic' is not supported on basis 'gimp'"),
+    (["run", "cantilever-elastic", "--transfer", "apic"], "transfer 'apic' is not supported on basis 'linear'"),
     (["run", "cantilever-elastic", "--set", "flip_fraction=1.5"], "'flip_fraction' = 1.5 is out of range"),
     (["run", "cantilever-elastic", "--plugin", "/no/such/plugin.py"], "no such file"),
 ])

@@ -435,26 +435,20 @@ class Solver:
             if ti.static(alpha < 1.0 or affine):
                 vL = s.vL_i[I]
                 vg += N * vL
-                if ti.static(affine):
-                    if ti.static(m.basis.apic_inertia):
-                        B += N * vL.outer_product((I - X) * self._h)
-                    else:
-                        B += vL.outer_product(G)
+                if ti.static(affine):  # only on bases with an invertible inertia (Method.unsupported)
+                    B += N * vL.outer_product((I - X) * self._h)
         v = vg
         if ti.static(alpha == 1.0 and not affine):
             v = s.v_p[p] + self.dt * dv
         elif ti.static(0.0 < alpha < 1.0 and not affine):
             v = alpha * (s.v_p[p] + self.dt * dv) + (1.0 - alpha) * vg
         if ti.static(affine):
-            C = B
-            if ti.static(m.basis.apic_inertia):
-                # C = B D^-1; D is diagonal (linear reproduction: sum_i N (x_i - x_p) = 0)
-                d = ti.Vector.zero(float, DIM)
-                for k in ti.static(range(S)):
-                    for e in ti.static(range(DIM)):
-                        d[e] += W[2 * e, k] * ((base[e] + k - X[e]) * self._h) ** 2
-                C = ti.Matrix([[B[0, 0] / d[0], B[0, 1] / d[1]], [B[1, 0] / d[0], B[1, 1] / d[1]]])
-            s.C_p[p] = C
+            # C = B D^-1; D is diagonal (linear reproduction: sum_i N (x_i - x_p) = 0)
+            d = ti.Vector.zero(float, DIM)
+            for k in ti.static(range(S)):
+                for e in ti.static(range(DIM)):
+                    d[e] += W[2 * e, k] * ((base[e] + k - X[e]) * self._h) ** 2
+            s.C_p[p] = ti.Matrix([[B[0, 0] / d[0], B[0, 1] / d[1]], [B[1, 0] / d[0], B[1, 1] / d[1]]])
         if ti.static(self.config.damping > 0.0):
             # implicit mass-proportional damping dv/dt = -alpha v, unconditionally stable
             damped = v / (1.0 + self.config.damping * self.dt)

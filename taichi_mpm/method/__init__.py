@@ -53,6 +53,16 @@ class Method:
         """The integration rule (the paper's 'scheme')."""
         return self.integration
 
+    def unsupported(self) -> str | None:
+        """Why this combination cannot run (one line), or None."""
+        if self.transfer.affine and not self.basis.apic_inertia:
+            good = ", ".join(b.label for b in BASES if b.apic_inertia)
+            return (f"transfer '{self.transfer.label}' is not supported on basis "
+                    f"'{self.basis.label}': its inertia D_p is singular at the nodes, and the "
+                    f"velocity-gradient substitute blows up once points cross cells (grid-crossing "
+                    f"study); use it with {good}, or pic/blend here")
+        return None
+
     def axes(self) -> dict[str, str]:
         """``{axis: label}`` of every axis."""
         return {name: getattr(self, name).label for name in AXES}
@@ -85,7 +95,10 @@ def parse_method(text: str, base: Method | None = None) -> Method:
                               f"('{chosen[axis].label}' and '{part}')")  # type: ignore[attr-defined]
         chosen[axis] = AXES[axis].from_label(part)
     values = {name: chosen.get(name, getattr(base or Method(), name)) for name in AXES}
-    return Method(**values)  # type: ignore[arg-type]
+    method = Method(**values)  # type: ignore[arg-type]
+    if method.unsupported():
+        raise MethodError(f"method '{text}': {method.unsupported()}")
+    return method
 
 
 def method_from_axes(basis: str | None = None, update: str | None = None,
@@ -103,7 +116,10 @@ def method_from_axes(basis: str | None = None, update: str | None = None,
             values[name] = AXES[name].from_label(label)
         except ValueError as exc:
             raise MethodError(str(exc)) from None
-    return Method(**values)
+    method = Method(**values)
+    if method.unsupported():
+        raise MethodError(f"method '{method.label}': {method.unsupported()}")
+    return method
 
 
 def differing_axes(methods: list[Method]) -> list[str]:

@@ -9,8 +9,9 @@
   B_p = sum_i N_ip v_i^L (x) (x_i - x_p) and the inertia D_p = sum_i N_ip (x_i - x_p)(x_i - x_p)^T
   (h^2/4 for the quadratic, h^2/3 for the cubic spline inside the grid; computed per point, so
   it stays right at folded walls). For linear and GIMP D_p is singular at nodes (linear: D_xx =
-  h^2 f (1 - f)), so C_p = sum_i v_i^L (x) grad N_ip, the velocity gradient, which equals
-  B_p D_p^-1 wherever the latter exists for linear fields (the TPIC form, Nakamura et al. 2023).
+  h^2 f (1 - f)); the engine would use C_p = sum_i v_i^L (x) grad N_ip, the velocity gradient,
+  but that round trip blew up in the grid-crossing study once points crossed cells, so the
+  combination is refused (:meth:`taichi_mpm.method.Method.unsupported`).
 """
 from __future__ import annotations
 

@@ -138,7 +138,10 @@ def free_dofs(config: Config, grid: GridSpec) -> np.ndarray:
 
 
 def check_method(config: Config, method: Method) -> None:
-    """One-line :class:`ConfigError` when ``config`` cannot carry ``method``."""
+    """One-line :class:`ConfigError` when ``config`` cannot carry ``method`` (or the method
+    is not a supported combination)."""
+    if method.unsupported():
+        raise ConfigError(f"method '{method.label}': {method.unsupported()}")
     need = method.basis.margin_cells * config.cell_size
     if config.grid_margin < need - 1e-12 * need:
         raise ConfigError(f"parameter 'grid_margin' = {config.grid_margin!r} is out of range for "

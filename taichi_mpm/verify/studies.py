@@ -182,12 +182,13 @@ CROSSING_OUTPUTS = 50
 
 def crossing_methods() -> tuple[Method, ...]:
     """Every basis under every update order (FLIP, standard integration), the linear basis
-    with selective-consistent and B-bar integration, and the linear basis with PIC and APIC."""
+    with selective-consistent and B-bar integration and with PIC and the FLIP/PIC blend, and
+    the B-splines with APIC."""
     from ..method import AXES, parse_method
 
     out = [Method(basis=b, update=u) for b in AXES["basis"] for u in AXES["update"]]
     out += [parse_method(m) for m in ("selective-consistent", "bbar", "bspline2+bbar", "pic",
-                                      "apic", "bspline2+apic")]
+                                      "blend", "bspline2+apic", "bspline3+apic")]
     return tuple(out)
 
 
