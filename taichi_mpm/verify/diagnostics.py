@@ -126,7 +126,10 @@ def run_diagnostics(config, snapshot: Snapshot, tip_deflection: float) -> dict[s
             ref = static if config.damping > 0 else float(fe.tip_deflection_dynamic(snapshot.t)[0])
             out["tip_reference_fe"] = ref
             out["tip_reference_kind"] = "static" if config.damping > 0 else "dynamic"
-            out["tip_error"] = tip_deflection / ref - 1.0
-            out.update(profile_errors(snapshot, Cantilever.from_config(config), config.cell_size,
-                                      factor=ref / static))
+            if ref == 0.0 or static == 0.0:  # t = 0 of a dynamic run: nothing to compare yet
+                out["tip_error_note"] = "reference deflection is 0 (t = 0): no relative errors"
+            else:
+                out["tip_error"] = tip_deflection / ref - 1.0
+                out.update(profile_errors(snapshot, Cantilever.from_config(config),
+                                          config.cell_size, factor=ref / static))
     return out
