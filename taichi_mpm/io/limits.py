@@ -1,0 +1,149 @@
+"""Resource estimates of a run, checked before anything is allocated or written.
+
+A run is refused (one line giving the estimate and the limit) when
+
+- its points, grid and kept frame snapshots need more memory than is available
+  (``MemAvailable``, or the cgroup limit when lower);
+- its step count would overflow the 32-bit step counter of the kernels;
+- it would write an absurd number of history rows or PNG frames (more than
+  :data:`MAX_OUTPUTS` rows or :data:`MAX_FRAMES` frames), unless the user says they mean it
+  (``--allow-many-outputs``).
+
+Runs above :data:`NOTE_STEPS` steps or :data:`NOTE_BYTES` of memory get a one-line note with
+the estimate.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..config import Config, ConfigError
+
+INT32_MAX = 2**31 - 1
+MAX_STEPS = INT32_MAX - 1  # the kernels count steps in i32 (first_bad_step starts at INT32_MAX)
+MAX_OUTPUTS = 100_000  # history rows
+MAX_FRAMES = 2_000  # snapshots drawn as PNG frames (3 PNGs each)
+MAX_LABEL = 200  # characters of a scenario label (it is drawn in every frame's title)
+NOTE_STEPS = 10_000_000
+NOTE_BYTES = 1 << 30
+
+# bytes per material point: 17 Taichi fields (f64, one i32), the packed copy used for
+# snapshots, two live snapshots (the current record and the last good one) and the seeding
+# arrays; plus one snapshot per kept frame. Per grid node: 9 f64 fields, the free-dof array
+# and the cell binning of the coloured path.
+BYTES_PER_POINT = 140 + 136 + 2 * 132 + 100
+BYTES_PER_FRAME_POINT = 132
+BYTES_PER_NODE = 72 + 16 + 12
+
+
+class ResourceError(ConfigError):
+    """A run would exceed a resource limit (one line: the estimate and the limit)."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a run of a configuration will need."""
+
+    n_points: int
+    n_nodes: int
+    steps: int
+    outputs: int  # history rows, t = 0 included
+    frames: int  # snapshots drawn (0 without frames)
+    memory_bytes: int
+
+
+def estimate(config: Config, frames: bool = True) -> Estimate:
+    """The points, nodes, steps, outputs, frames and memory of a run of ``config``."""
+    h = config.cell_size
+    cells_x, cells_y = round(config.length / h), round(config.height / h)
+    n_points = cells_x * cells_y * config.points_per_cell ** 2
+    margin = math.ceil(config.grid_margin / h - 1e-9)
+    n_nodes = (cells_x + 2 * margin + 1) * (cells_y + 2 * margin + 1)
+    dt = config.time_step
+    steps = max(1, math.ceil(config.t_end / dt - 1e-9))
+    every = max(1, round(config.output_interval / dt))
+    outputs = 1 + math.ceil(steps / every)
+    n_frames = 1 + math.ceil(steps / (every * config.outputs_per_frame)) if frames else 0
+    memory = (n_points * (BYTES_PER_POINT + n_frames * BYTES_PER_FRAME_POINT)
+              + n_nodes * BYTES_PER_NODE)
+    return Estimate(n_points, n_nodes, steps, outputs, n_frames, memory)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to this process (None if unknown)."""
+    values = []
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                values.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        try:
+            values.append(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError, AttributeError):
+            pass
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = Path(path).read_text().strip()
+        except OSError:
+            continue
+        if text.isdigit() and int(text) < 1 << 60:
+            values.append(int(text))
+    return min(values) if values else None
+
+
+def gib(n_bytes: float) -> str:
+    """``n_bytes`` in GiB, e.g. '6.1 GiB'."""
+    return f"{n_bytes / 2**30:.3g} GiB"
+
+
+def check_resources(config: Config, frames: bool = True, allow_many_outputs: bool = False,
+                    memory: int | None = None) -> Estimate:
+    """The run's :class:`Estimate`; ResourceError when it exceeds a limit (see module doc).
+
+    ``memory``: bytes available (default: :func:`available_memory`)."""
+    est = estimate(config, frames)
+    if est.n_points > INT32_MAX or est.n_nodes > INT32_MAX:
+        raise ResourceError(f"the run has {est.n_points:,} points and {est.n_nodes:,} grid nodes: "
+                            f"each must be at most {INT32_MAX:,} (32-bit indices); raise cell_size "
+                            f"= {config.cell_size!r} or lower grid_margin = {config.grid_margin!r}")
+    if est.steps > MAX_STEPS:
+        raise ResourceError(f"t_end = {config.t_end!r} with dt = {config.time_step:.4g} s needs "
+                            f"{est.steps:,} steps: the kernels' 32-bit step counter allows at most "
+                            f"{MAX_STEPS:,}; lower t_end or raise dt")
+    available = available_memory() if memory is None else memory
+    if available is not None and est.memory_bytes > available:
+        kept = f" and {est.frames:,} frame snapshots" if est.frames else ""
+        raise ResourceError(
+            f"the run needs about {gib(est.memory_bytes)} ({est.n_points:,} points, "
+            f"{est.n_nodes:,} grid nodes{kept}) but {gib(available)} of memory is available; "
+            f"raise cell_size = {config.cell_size!r}, lower grid_margin = {config.grid_margin!r}"
+            + (" or frames (frame_interval, --no-frames)" if est.frames else ""))
+    if not allow_many_outputs and (est.outputs > MAX_OUTPUTS or est.frames > MAX_FRAMES):
+        target = config.dt_fraction * config.critical_dt
+        shrunk = (f"; dt shrunk to {config.time_step:.3g} s (from {target:.3g} s) to fit "
+                  "output_interval" if config.dt == 0 and config.time_step < 0.5 * target else "")
+        raise ResourceError(
+            f"output_interval = {config.output_interval!r} and frame_interval = "
+            f"{config.frame_interval!r} give {est.outputs:,} history rows and {est.frames:,} "
+            f"frames over {est.steps:,} steps (limits {MAX_OUTPUTS:,} rows, {MAX_FRAMES:,} "
+            f"frames){shrunk}; raise the intervals, use --no-frames, or pass "
+            "--allow-many-outputs if you mean it")
+    return est
+
+
+def note(config: Config, est: Estimate) -> str | None:
+    """A one-line note with the estimate for a large run, else None."""
+    if est.steps < NOTE_STEPS and est.memory_bytes < NOTE_BYTES:
+        return None
+    return (f"taichi-mpm: note: {est.steps:,} steps, {est.outputs:,} history rows, "
+            f"{est.frames:,} frames, {est.n_points:,} points, about {gib(est.memory_bytes)} "
+            "of memory")
+
+
+def check_label(label: str) -> None:
+    """A scenario label is drawn in every frame's title: at most :data:`MAX_LABEL` characters."""
+    if len(label) > MAX_LABEL:
+        raise ResourceError(f"scenario label of {len(label):,} characters is too long: "
+                            f"must be at most {MAX_LABEL}")
