@@ -3,7 +3,13 @@
 A checkpoint holds the point state, the history so far, the snapshots kept for
 PNG frames (their colour range is fixed over the whole run, so they are drawn at
 the end), the energy put in at t = 0 (for the blow-up check) and the stepping
-wall time so far. The grid holds no state between steps, so nothing of it is saved.
+wall time so far. The grid holds no state between steps, so nothing of it is saved. It also
+holds the ``config_hash`` of the run that wrote it, so that a checkpoint is never continued
+with another configuration.
+
+:func:`read_checkpoint` checks everything before anything is restored: a truncated, empty or
+random file, a missing key, arrays of another grid or a configuration mismatch are one
+:class:`CheckpointError` naming the file.
 """
 from __future__ import annotations
 
@@ -12,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import ConfigError
 from ..engine.driver import Record
 from .output import atomic_write
 from ..engine.solver import Totals
@@ -31,6 +38,14 @@ class Checkpoint:
     frames: list[Snapshot]
     energy_in: float  # J, kinetic + strain at t = 0
     wall_time_s: float
+    config_hash: str = ""  # of the run that wrote it ("" in checkpoints of older versions)
+
+
+class CheckpointError(ConfigError):
+    """A checkpoint cannot be continued (one line naming the file and the cause)."""
+
+
+WIDTHS = {"x0": 2, "x": 2, "v": 2, "stress": 4}  # columns of the (N, k) arrays; others (N,)
 
 
 def _pack(prefix: str, snap: Snapshot) -> dict[str, np.ndarray]:
@@ -57,19 +72,68 @@ def write_checkpoint(folder: Path, ckpt: Checkpoint) -> Path:
         arrays.update(_pack(f"frame{k}_", snap))
     arrays["energy_in"] = np.array(ckpt.energy_in)
     arrays["wall_time_s"] = np.array(ckpt.wall_time_s)
+    arrays["config_hash"] = np.array(ckpt.config_hash)
     path = Path(folder) / CHECKPOINT_NAME
     atomic_write(path, lambda f: np.savez(f, **arrays))
     return path
 
 
-def read_checkpoint(folder: Path) -> Checkpoint:
-    """Read ``folder/checkpoint.npz``."""
-    with np.load(Path(folder) / CHECKPOINT_NAME) as npz:
-        data = {k: npz[k] for k in npz.files}
+def read_checkpoint(folder: Path, n_points: int | None = None,
+                    config_hash: str | None = None) -> Checkpoint:
+    """Read ``folder/checkpoint.npz``; CheckpointError naming the file unless it is complete,
+    consistent, of ``n_points`` points and (when it records one) of ``config_hash``."""
+    path = Path(folder) / CHECKPOINT_NAME
+
+    def bad(cause: str) -> CheckpointError:
+        return CheckpointError(f"checkpoint '{path}' cannot be resumed: {cause}")
+
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+    except FileNotFoundError:
+        raise bad("it does not exist") from None
+    except Exception as exc:  # truncated, empty, random bytes, bad CRC: zipfile/zlib/numpy errors
+        raise bad(f"not a complete checkpoint file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict) or not data:
+        raise bad("not a complete checkpoint file (no arrays)")
+    try:
+        ckpt = _checkpoint_of(data)
+    except KeyError as exc:
+        raise bad(f"key {exc} is missing") from None
+    except (ValueError, TypeError, IndexError) as exc:
+        raise bad(f"malformed arrays ({exc})") from None
+    n = len(ckpt.state.x) if n_points is None else n_points
+    for label, snap in [("state", ckpt.state)] + [(f"frame {k}", f) for k, f in enumerate(ckpt.frames)]:
+        for name in SNAPSHOT_ARRAYS:
+            shape = getattr(snap, name).shape
+            want = (n, WIDTHS[name]) if name in WIDTHS else (n,)
+            if shape != want:
+                raise bad(f"{label} array '{name}' has shape {shape}, expected {want}"
+                          + (" (made on another grid?)" if n_points is not None else ""))
+    if not ckpt.records:
+        raise bad("it holds no history")
+    if ckpt.records[-1].step != ckpt.state.step:
+        raise bad(f"its state is at step {ckpt.state.step} but its history ends at step "
+                  f"{ckpt.records[-1].step}")
+    if config_hash is not None and ckpt.config_hash and ckpt.config_hash != config_hash:
+        raise bad(f"it was written by a run of another configuration (config_hash "
+                  f"{ckpt.config_hash[:12]}..., this run {config_hash[:12]}...)")
+    return ckpt
+
+
+def _checkpoint_of(data: dict) -> Checkpoint:
+    lengths = {len(data["history_t"]), len(data["history_step"])}
+    lengths |= {len(data[f"history_{name}"]) for name in TOTALS_FIELDS}
+    if len(lengths) != 1:
+        raise ValueError("history columns of different lengths")
     records = []
     for k in range(len(data["history_t"])):
         totals = Totals(**{name: float(data[f"history_{name}"][k]) for name in TOTALS_FIELDS})
         records.append(Record(float(data["history_t"][k]), int(data["history_step"][k]), totals))
-    frames = [_unpack(f"frame{k}_", data) for k in range(int(data["n_frames"]))]
+    n_frames = int(data["n_frames"])
+    if n_frames < 0:
+        raise ValueError(f"n_frames = {n_frames}")
+    frames = [_unpack(f"frame{k}_", data) for k in range(n_frames)]
     return Checkpoint(state=_unpack("state_", data), records=records, frames=frames,
-                      energy_in=float(data["energy_in"]), wall_time_s=float(data["wall_time_s"]))
+                      energy_in=float(data["energy_in"]), wall_time_s=float(data["wall_time_s"]),
+                      config_hash=str(data["config_hash"]) if "config_hash" in data else "")

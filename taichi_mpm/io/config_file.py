@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from ..config import PARAMETER_HELP, Config, ConfigError, suggest, with_overrides
+from .limits import check_label
 from ..problems.registry import SCENARIOS, get_scenario
 
 if sys.version_info >= (3, 11):
@@ -34,6 +35,9 @@ def load_case(path: Path) -> tuple[str, Config]:
         raise ConfigError(f"case file '{path}' cannot be read: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"case file '{path}' is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"case file '{path}' is nested too deeply (arrays or inline tables) "
+                          "to be read") from None
     for key in data:
         if key not in TOP_LEVEL_KEYS:
             raise ConfigError(f"{path}: unknown key '{key}'{suggest(key, TOP_LEVEL_KEYS)}: "
@@ -41,6 +45,10 @@ def load_case(path: Path) -> tuple[str, Config]:
     scenario = data.get("scenario", path.stem)
     if not isinstance(scenario, str):
         raise ConfigError(f"{path}: 'scenario' = {scenario!r} must be a string")
+    try:
+        check_label(scenario)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     params = data.get("parameters", {})
     if not isinstance(params, dict):
         raise ConfigError(f"{path}: 'parameters' must be a table")

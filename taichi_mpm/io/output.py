@@ -1,15 +1,18 @@
 """Files of a run: summary.json, history.csv, points_final.npz (no kernels, no plots).
 
 Every file is written to a temporary name in the same folder and renamed into
-place, so an interrupted run never leaves a truncated file.
+place, so an interrupted run never leaves a truncated file; history.csv grows by whole
+appended lines (:class:`HistoryFile`).
 """
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
 import tempfile
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -34,9 +37,11 @@ def atomic_write(path: Path, write: Callable[[io.BufferedWriter], None]) -> None
             write(f)
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None:
+            exc.filename = str(path)  # one-line errors name the file
         raise
 
 
@@ -61,6 +66,66 @@ def write_history(path: Path, records: Iterable[Record]) -> None:
     for row in history_rows(records):
         writer.writerow([f"{v:.10g}" for v in row])
     atomic_write(path, lambda f: f.write(buf.getvalue().encode()))
+
+
+class HistoryFile:
+    """history.csv kept by appending: :meth:`start` writes the header and the rows so far
+    atomically, :meth:`append` adds one row with a single ``write`` of the whole line to the
+    end of the file (O(1) per row instead of rewriting it).
+
+    A kill at any moment leaves a valid file: the line is complete or absent (a failed write
+    is truncated back). Rows reach the disk with ``fsync`` at most every
+    :attr:`FSYNC_EVERY_S` seconds and at :meth:`sync` (checkpoints, the end of the run);
+    rows not yet synced survive a killed process, only a power loss can take them.
+    """
+
+    FSYNC_EVERY_S = 1.0
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._fd = -1
+        self._last_sync = 0.0
+
+    def start(self, records: Iterable[Record]) -> None:
+        """(Re)write the file with ``records`` (a resume drops rows past the checkpoint)."""
+        write_history(self.path, records)
+        self.close()
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+        self._last_sync = time.monotonic()
+
+    def append(self, record: Record) -> None:
+        """Add the row of ``record``."""
+        line = ",".join(f"{v:.10g}" for v in history_rows([record])[0]) + "\n"
+        size = os.fstat(self._fd).st_size
+        try:
+            written = os.write(self._fd, line.encode())
+            if written != len(line):
+                raise OSError(errno.ENOSPC, "short write (disk full?)", str(self.path))
+        except OSError as exc:
+            try:
+                os.ftruncate(self._fd, size)
+            except OSError:
+                pass
+            if exc.filename is None:
+                exc.filename = str(self.path)
+            raise
+        if time.monotonic() - self._last_sync > self.FSYNC_EVERY_S:
+            self.sync()
+
+    def sync(self) -> None:
+        """Flush the rows to the disk."""
+        if self._fd >= 0:
+            os.fsync(self._fd)
+            self._last_sync = time.monotonic()
+
+    def close(self) -> None:
+        """Sync and close."""
+        if self._fd >= 0:
+            try:
+                os.fsync(self._fd)
+            finally:
+                os.close(self._fd)
+                self._fd = -1
 
 
 def write_points(path: Path, snapshot: Snapshot) -> None:
