@@ -10,7 +10,6 @@ import hashlib
 import json
 import logging
 import math
-import shutil
 import signal
 import subprocess
 import threading
@@ -24,7 +23,8 @@ from . import __version__
 from .config import Config, Support
 from .verify.diagnostics import run_diagnostics, stress_extremes
 from .engine.driver import Record, simulate
-from .io.output import atomic_write, read_history, write_history, write_json, write_points
+from .io.folders import mark_subfolder
+from .io.output import atomic_write, read_history, write_json, write_points
 from .verify.reference import Cantilever
 from .problems.registry import build_solver
 from .method.integration import Scheme
@@ -51,18 +51,13 @@ class RunResult:
         return self.summary["status"] == "ok"
 
 
-def prepare_folder(folder: Path, overwrite: bool) -> None:
-    """Create ``folder``; refuse a non-empty existing one unless ``overwrite``."""
-    folder = Path(folder)
-    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        if not overwrite:
-            raise OutputExistsError(f"output folder '{folder}' exists and is not empty; "
-                                    "pass --overwrite to replace it")
-        if folder.is_dir():
-            shutil.rmtree(folder)
-        else:
-            folder.unlink()
-    folder.mkdir(parents=True, exist_ok=True)
+def prepare_folder(folder: Path, overwrite: bool, protect: tuple[Path, ...] = ()):
+    """Create ``folder`` and lock it for this process; refuse a non-empty existing one unless
+    ``overwrite``, and even then empty only a folder taichi-mpm made (see
+    :mod:`taichi_mpm.io.folders`; ``protect``: the case file). Returns the lock."""
+    from .io.folders import claim
+
+    return claim(folder, overwrite, protect, exists_error=OutputExistsError)
 
 
 def json_safe(value: object) -> object:
@@ -128,7 +123,9 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     the run in a window as it computes.
     """
     from .io.checkpoint import Checkpoint, read_checkpoint, write_checkpoint
+    from .io.output import HistoryFile
     from .io.progress import Progress
+    from .guard import signal_name
 
     folder = Path(folder)
     start = time.perf_counter()
@@ -144,6 +141,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         records, frame_snaps = ckpt.records, ckpt.frames
         energy_in, wall_before, last_good = ckpt.energy_in, ckpt.wall_time_s, ckpt.state
     solver.compile()
+    warm_references(config)  # so that a stop request is not held up by them at the end
     startup = time.perf_counter() - start
     precision = "f64" if ti.lang.impl.current_cfg().default_fp == ti.f64 else "f32"
     summary = {
@@ -179,10 +177,15 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
     next_checkpoint = (records[-1].t if records else 0.0) + checkpoint_every
 
     def checkpoint() -> None:
-        write_checkpoint(folder, Checkpoint(last_good, records, frame_snaps, energy_in, wall))
+        history.sync()
+        write_checkpoint(folder, Checkpoint(last_good, records, frame_snaps, energy_in, wall,
+                                            summary["config_hash"]))
 
+    history = HistoryFile(folder / "history.csv")
+    history.start(records)  # on resume: the checkpoint's rows, dropping any written after it
     with StopRequest() as stop:
-        for record in simulate(solver, initial_record=not records, energy_in=energy_in):
+        for record in simulate(solver, initial_record=not records, energy_in=energy_in,
+                               should_stop=lambda: stop.requested is not None):
             if energy_in is None:
                 energy_in = record.totals.kinetic + record.totals.strain
             wall = wall_before + record.wall_time_s
@@ -193,7 +196,7 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
             if record.frame and frames:
                 frame_snaps.append(record.snapshot)
             records.append(dataclasses.replace(record, snapshot=None))
-            write_history(folder / "history.csv", records)
+            history.append(records[-1])
             bar.update(record.t, record.step)
             if live is not None:
                 live.update(record.snapshot)
@@ -204,6 +207,10 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
                 interrupted = stop.requested
                 checkpoint()
                 break
+        if stop.requested and interrupted is None and failure is None:  # stopped mid-interval
+            interrupted = stop.requested
+            checkpoint()
+    history.close()
     bar.close()
     if live is not None:
         live.close()
@@ -215,7 +222,13 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
 
         title = f"{scheme.label}, {scenario}"
         spacing = config.cell_size / config.points_per_cell
-        n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))
+        try:
+            n_frames = len(write_frames(frame_snaps, folder / "frames", title, spacing))
+        except KeyboardInterrupt as exc:  # stepping is done: keep it resumable
+            interrupted = signal_name(exc)
+            with StopRequest():
+                checkpoint()
+            n_frames = len(list((folder / "frames").glob("*.png")))
     totals = records[-1].totals
     diagnostics = run_diagnostics(config, final, totals.tip_deflection)
     summary.update({
@@ -254,7 +267,15 @@ def run_case(config: Config, scheme: Scheme, scenario: str, folder: Path,
         summary["interrupted"] = {"signal": interrupted, "step": records[-1].step,
                                   "t": records[-1].t, "resume": f"taichi-mpm resume {folder}"}
     write_json(folder / "summary.json", json_safe(summary))
+    if summary["status"] == "ok":  # a finished run cannot be resumed: its checkpoint is stale
+        (folder / "checkpoint.npz").unlink(missing_ok=True)
     return RunResult(summary=summary, folder=folder, final=final, records=records)
+
+
+def warm_references(config: Config) -> None:
+    """Compute (and cache) the beam model's modes that the summary of a clamped run needs."""
+    if config.support is Support.CLAMPED_LEFT:
+        Cantilever.from_config(config).frequencies()
 
 
 def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder: Path,
@@ -268,7 +289,7 @@ def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder
     results = {}
     for scheme in schemes:
         sub = folder / scheme.label
-        sub.mkdir(parents=True, exist_ok=True)
+        mark_subfolder(sub)
         results[scheme.label] = run_case(config, scheme, scenario, sub, frames=frames,
                                          progress=progress)
         if results[scheme.label].summary["status"] == "interrupted":
@@ -343,6 +364,6 @@ def diagnostics_table(results: dict[str, RunResult]) -> str:
         values = d.get("plastic_zone", {}) | d
         cells = [label, f"{d['wrong_signed_shear']['volume_fraction']:.3f}",
                  f"{r.summary['energy']['balance_error_relative']:.2e}"]
-        cells += [fmt.format(values[key]) for key, _, fmt in columns]
+        cells += [fmt.format(values[key]) if key in values else "-" for key, _, fmt in columns]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -17,9 +17,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .app import OutputExistsError, prepare_folder
+from .io.folders import FolderError, refuse_if_busy
+from .io.resume import read_summary
 from .config import PARAMETER_HELP, Config, ConfigError, with_overrides
 from .problems.registry import SCENARIOS, get_scenario
 from .method.integration import SCHEME_HELP, Scheme
+from .io.limits import MAX_FRAMES, MAX_OUTPUTS
 
 log = logging.getLogger("taichi_mpm")
 
@@ -127,6 +130,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    p.add_argument("--allow-many-outputs", action="store_true",
+                   help=f"allow more than {MAX_OUTPUTS:,} history rows or {MAX_FRAMES:,} frames")
     _add_backend(p)
 
 
@@ -221,8 +226,18 @@ def _report(results: dict, out: Path, quiet: bool) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code."""
+    """Entry point; returns the exit code. Interrupts outside the stepping loop, I/O errors
+    and exhausted memory end in one line too (:mod:`taichi_mpm.guard`)."""
+    from .guard import guarded
+    from .io.folders import mark_unfinished
+
     args = build_parser().parse_args(argv)
+    folder = getattr(args, "out", None) or getattr(args, "folder", None)
+    on_error = None if folder is None else (lambda reason: mark_unfinished(folder, reason))
+    return guarded(lambda: _main(args), on_error)
+
+
+def _main(args: argparse.Namespace) -> int:
     if args.command == "list":
         print(list_text())
         return 0
@@ -257,8 +272,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                                    "for headless PNG frames")
         else:
             schemes = parse_schemes(args.schemes)
-        prepare_folder(args.out, args.overwrite)
-    except (ConfigError, CliError, OutputExistsError) as exc:
+        _check_resources(config, args)
+        prepare_folder(args.out, args.overwrite, protect=_case_files(args))
+    except (ConfigError, CliError, OutputExistsError, FolderError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
     from .app import compare_schemes, run_case
@@ -276,9 +292,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     return _exit_code(results)
 
 
+def _case_files(args: argparse.Namespace) -> tuple[Path, ...]:
+    """The case file being run (a folder holding it is never emptied by --overwrite)."""
+    return (Path(args.scenario),) if args.scenario.endswith(".toml") else ()
+
+
+def _check_resources(config: Config, args: argparse.Namespace) -> None:
+    """Refuse resource bombs up front; note the estimate of a large run."""
+    from .io.limits import check_resources, note
+
+    est = check_resources(config, frames=not getattr(args, "no_frames", False),
+                          allow_many_outputs=getattr(args, "allow_many_outputs", True))
+    text = note(config, est)
+    if text and not args.quiet:
+        print(text, file=sys.stderr)
+
+
 def _check_checkpoint_every(value: float) -> None:
     if not (math.isfinite(value) and value >= 0.0):
         raise CliError(f"--checkpoint-every {value!r} is out of range: must be finite and >= 0")
+
+
+def _check_resumable(folder: Path, summary: dict, config: Config, scheme: Scheme,
+                     precision: str) -> None:
+    """The checkpoint of ``folder`` is complete and of this configuration, the run fits in
+    memory; then lock the folder (refused while another run holds it)."""
+    from .app import config_hash
+    from .io.checkpoint import read_checkpoint
+    from .io.folders import lock
+    from .io.limits import check_resources, estimate
+
+    n_points = estimate(config).n_points
+    read_checkpoint(folder, n_points, config_hash(config, scheme, precision))
+    check_resources(config, frames=summary.get("frames_requested", True), allow_many_outputs=True)
+    lock(folder)
 
 
 def run_resume(args: argparse.Namespace) -> int:
@@ -286,15 +333,16 @@ def run_resume(args: argparse.Namespace) -> int:
     folder = args.folder
     try:
         _check_checkpoint_every(args.checkpoint_every)
+        refuse_if_busy(folder)
         summary_path = folder / "summary.json"
         if not (folder / "checkpoint.npz").is_file() or not summary_path.is_file():
             raise CliError(f"'{folder}' holds no resumable run (summary.json and checkpoint.npz)")
-        summary = json.loads(summary_path.read_text())
+        summary, config = read_summary(summary_path)
         if summary.get("status") == "ok":
             raise CliError(f"the run in '{folder}' is complete (status ok); nothing to resume")
-        config = with_overrides(Config(), summary["parameters"])
         scheme = Scheme.from_label(summary["scheme"])
-    except (ConfigError, CliError, ValueError, KeyError) as exc:
+        _check_resumable(folder, summary, config, scheme, summary.get("precision", args.precision))
+    except (ConfigError, CliError, ValueError, KeyError, FolderError) as exc:
         return _fail(exc)
     init_taichi(args.arch, summary.get("precision", args.precision), args.deterministic)
     from .app import run_case
@@ -318,7 +366,7 @@ def run_study(args: argparse.Namespace) -> int:
         if sizes is not None and args.name == "timestep" and len(sizes) != 1:
             raise CliError("--cell-sizes for the timestep study takes one value")
         prepare_folder(args.out, args.overwrite)
-    except (CliError, OutputExistsError) as exc:
+    except (CliError, OutputExistsError, FolderError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
     kwargs: dict = {"schemes": schemes}
