@@ -265,12 +265,16 @@ def test_config_hash_identifies_the_configuration():
 
 
 def test_overwrite_replaces_an_existing_folder(tmp_path):
+    # only a folder taichi-mpm made (marked .taichi-mpm) and holding only its files
     out = tmp_path / "again"
-    out.mkdir()
+    args = ["run", "cantilever-elastic", "--set", "t_end=0.05", "--no-frames", "--out", str(out), "-q"]
+    assert main(args) == 0
+    (out / "history.csv").write_text("old")
+    assert main(args + ["--overwrite"]) == 0
+    assert (out / "history.csv").read_text() != "old" and (out / "summary.json").exists()
     (out / "old.txt").write_text("old")
-    assert main(["run", "cantilever-elastic", "--set", "t_end=0.05", "--no-frames", "--out",
-                 str(out), "--overwrite", "-q"]) == 0
-    assert not (out / "old.txt").exists() and (out / "summary.json").exists()
+    assert main(args + ["--overwrite"]) == 2
+    assert (out / "old.txt").read_text() == "old"
 
 
 def test_gui_without_a_display_is_refused(tmp_path, capsys, monkeypatch):
