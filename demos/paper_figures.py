@@ -15,6 +15,7 @@ from pathlib import Path
 from taichi_mpm.app import (OutputExistsError, compare_schemes, diagnostics_table, prepare_folder,
                             summary_table)
 from taichi_mpm.cli import CliError, init_taichi, parse_schemes
+from taichi_mpm.io.folders import FolderError
 from taichi_mpm.io.output import atomic_write
 from taichi_mpm.problems.registry import get_scenario
 
@@ -33,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         schemes = parse_schemes(args.schemes)
         prepare_folder(args.out, args.overwrite)
-    except (CliError, OutputExistsError) as exc:
+    except (CliError, OutputExistsError, FolderError) as exc:
         print(f"paper_figures: error: {exc}", file=sys.stderr)
         return 2
     init_taichi("cpu", "f64")

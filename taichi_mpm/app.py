@@ -286,6 +286,7 @@ def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder
     from .io.render import comparison_figure, energy_figure, tip_figure
 
     folder = Path(folder)
+    mark_subfolder(folder)  # taichi-mpm's own (a later --overwrite may replace it)
     results = {}
     for scheme in schemes:
         sub = folder / scheme.label

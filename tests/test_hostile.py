@@ -20,10 +20,10 @@ from taichi_mpm import Config, Scheme, build_solver, get_scenario
 from taichi_mpm.cli import main
 from taichi_mpm.engine.driver import energy_blowup, simulate
 from taichi_mpm.engine.solver import Totals
-from taichi_mpm.io import limits
-from taichi_mpm.io.folders import MARKER
 from taichi_mpm.verify.diagnostics import run_diagnostics
 
+MARKER = ".taichi-mpm"  # taichi_mpm.io.folders.MARKER (imports inside tests: the file also runs on
+# the base commit, to show each test failing there)
 QUICK = ["--set", "t_end=0.03", "--no-frames", "-q"]
 ENV = dict(os.environ, PYTHONUNBUFFERED="1")
 
@@ -264,6 +264,8 @@ BOMBS = [
 
 @pytest.mark.parametrize("sets, fragment", BOMBS, ids=[b[1][:30] for b in BOMBS])
 def test_resource_bombs_are_refused_up_front(tmp_path, capsys, monkeypatch, sets, fragment):
+    from taichi_mpm.io import limits
+
     monkeypatch.setattr(limits, "available_memory", lambda: 8 << 30)
     out = tmp_path / "never"
     assert main(["run", "cantilever-elastic", "--out", str(out)] + sets) == 2
@@ -272,6 +274,8 @@ def test_resource_bombs_are_refused_up_front(tmp_path, capsys, monkeypatch, sets
 
 
 def test_memory_estimate_and_the_explicit_flag():
+    from taichi_mpm.io import limits
+
     cfg = Config(cell_size=0.0005)
     est = limits.estimate(cfg, frames=False)
     assert est.n_points == 256_000_000 and est.memory_bytes > 100 << 30

@@ -25,6 +25,7 @@ MARKER = ".taichi-mpm"
 KNOWN_FILES = frozenset({
     MARKER, "summary.json", "history.csv", "points_final.npz", "checkpoint.npz",
     "comparison.png", "energy.png", "tip.png", "diagnostics.md", "comparison.json",
+    "summary.md",  # demos/paper_figures.py
     *(f"{study}.{ext}" for study in ("convergence", "stability", "timestep")
       for ext in ("json", "md", "png")),
 })
