@@ -279,21 +279,36 @@ def warm_references(config: Config) -> None:
 
 
 def compare_schemes(config: Config, schemes: list[Scheme], scenario: str, folder: Path,
-                    frames: bool = True, progress: bool = False) -> dict[str, RunResult]:
+                    frames: bool = True, progress: bool = False,
+                    resume: bool = False) -> dict[str, RunResult]:
     """Run every scheme into ``folder/<scheme>/`` and draw the side-by-side figures.
 
-    An interrupted scheme ends the comparison (no figures are drawn)."""
+    An interrupted scheme ends the comparison (no figures are drawn); ``resume`` continues
+    it (see :mod:`taichi_mpm.io.comparison`)."""
+    from .io.comparison import final_snapshot, finished_summary, write_plan
+
     from .io.render import comparison_figure, energy_figure, tip_figure
 
     folder = Path(folder)
     mark_subfolder(folder)  # taichi-mpm's own (a later --overwrite may replace it)
+    if not resume:
+        precision = "f64" if ti.lang.impl.current_cfg().default_fp == ti.f64 else "f32"
+        write_plan(folder, scenario, [s.label for s in schemes], json_safe(config.to_dict()),
+                   frames, precision)
     results = {}
     for scheme in schemes:
         sub = folder / scheme.label
         mark_subfolder(sub)
+        done = finished_summary(sub) if resume else None
+        if done is not None:
+            results[scheme.label] = RunResult(summary=done, folder=sub, final=final_snapshot(sub))
+            continue
         results[scheme.label] = run_case(config, scheme, scenario, sub, frames=frames,
-                                         progress=progress)
+                                         progress=progress,
+                                         resume=resume and (sub / "checkpoint.npz").is_file())
         if results[scheme.label].summary["status"] == "interrupted":
+            # the message names the comparison: resuming it finishes every scheme and the figures
+            results[scheme.label].summary["interrupted"]["resume"] = f"taichi-mpm resume {folder}"
             return results
     spacing = config.cell_size / config.points_per_cell
     comparison_figure({k: r.final for k, r in results.items()}, folder / "comparison.png",

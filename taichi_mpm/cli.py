@@ -331,6 +331,10 @@ def _check_resumable(folder: Path, summary: dict, config: Config, scheme: Scheme
 def run_resume(args: argparse.Namespace) -> int:
     """``taichi-mpm resume DIR``: continue from DIR/checkpoint.npz with DIR's configuration."""
     folder = args.folder
+    from .io.comparison import PLAN_NAME
+
+    if (folder / PLAN_NAME).is_file() and not (folder / "summary.json").exists():
+        return resume_comparison(args)
     try:
         _check_checkpoint_every(args.checkpoint_every)
         refuse_if_busy(folder)
@@ -352,6 +356,38 @@ def run_resume(args: argparse.Namespace) -> int:
                       checkpoint_every=args.checkpoint_every, resume=True,
                       progress=not args.quiet)
     results = {scheme.label: result}
+    _report(results, folder, args.quiet)
+    return _exit_code(results)
+
+
+def resume_comparison(args: argparse.Namespace) -> int:
+    """``taichi-mpm resume DIR`` on a ``compare`` folder: finish the schemes, draw the figures."""
+    from .io.comparison import finished_summary, read_plan
+    from .io.folders import lock
+
+    folder = args.folder
+    try:
+        refuse_if_busy(folder)
+        plan, config = read_plan(folder)
+        schemes = parse_schemes(",".join(plan["schemes"]))
+        for scheme in schemes:
+            sub = folder / scheme.label
+            if (sub / "checkpoint.npz").is_file() and finished_summary(sub) is None:
+                summary, sub_config = read_summary(sub / "summary.json")
+                if sub_config != config:
+                    raise CliError(f"'{sub / 'summary.json'}' is of another configuration than "
+                                   f"'{folder}'s comparison plan")
+                _check_resumable(sub, summary, config, scheme, plan["precision"])
+        _check_resources(config, argparse.Namespace(no_frames=not plan["frames"], quiet=args.quiet,
+                                                    allow_many_outputs=True))
+        lock(folder)
+    except (ConfigError, CliError, FolderError) as exc:
+        return _fail(exc)
+    init_taichi(args.arch, plan["precision"], args.deterministic)
+    from .app import compare_schemes
+
+    results = compare_schemes(config, schemes, plan["scenario"], folder, frames=plan["frames"],
+                              progress=not args.quiet, resume=True)
     _report(results, folder, args.quiet)
     return _exit_code(results)
 

@@ -559,3 +559,34 @@ def test_leftovers_are_swept(tmp_path, stopped_runs):
     assert main(["run", "cantilever-elastic", "--out", str(done), "--checkpoint-every", "0.01"]
                 + QUICK) == 0
     assert not (done / "checkpoint.npz").exists()
+
+
+def test_an_interrupted_compare_is_finished_by_resume(tmp_path, capsys, monkeypatch):
+    from taichi_mpm import app
+
+    entered = []
+
+    class SecondStops(app.StopRequest):  # SIGINT while the second scheme starts stepping
+        def __enter__(self):
+            super().__enter__()
+            entered.append(self)
+            if len(entered) == 2:
+                self.requested = "SIGINT"
+            return self
+
+    monkeypatch.setattr(app, "StopRequest", SecondStops)
+    out = tmp_path / "cmp"
+    argv = ["compare", "cantilever-elastic", "--schemes", "standard,selective", "--out", str(out)]
+    assert main(argv + QUICK) == 130
+    _one_line(capsys, f"continue with: taichi-mpm resume {out}")
+    assert not (out / "comparison.png").exists()
+    first = _tree(out / "standard")
+    monkeypatch.undo()
+    assert main(["resume", str(out), "-q"]) == 0
+    assert _tree(out / "standard") == first  # the finished scheme is kept as it was
+    data = json.loads((out / "comparison.json").read_text())
+    assert [s["status"] for s in data["summaries"].values()] == ["ok", "ok"]
+    assert data["summaries"]["selective"]["resumed"] is True
+    assert data["summaries"]["selective"]["steps"] == 240
+    for name in ("comparison.png", "energy.png", "tip.png", "diagnostics.md"):
+        assert (out / name).stat().st_size > 0

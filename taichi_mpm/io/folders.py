@@ -26,6 +26,7 @@ KNOWN_FILES = frozenset({
     MARKER, "summary.json", "history.csv", "points_final.npz", "checkpoint.npz",
     "comparison.png", "energy.png", "tip.png", "diagnostics.md", "comparison.json",
     "summary.md",  # demos/paper_figures.py
+    "comparison_plan.json",
     *(f"{study}.{ext}" for study in ("convergence", "stability", "timestep")
       for ext in ("json", "md", "png")),
 })
