@@ -8,10 +8,13 @@ reported in one line on stderr with its exit code; no traceback.
 """
 from __future__ import annotations
 
+import logging
 import signal
 import sys
 import threading
 from collections.abc import Callable
+
+log = logging.getLogger("taichi_mpm")
 
 EXIT_INTERRUPTED = 130
 EXIT_IO_ERROR = 4
@@ -58,11 +61,13 @@ def guarded(body: Callable[[], int], on_error: Callable[[str], None] | None = No
                   file=sys.stderr)
             return EXIT_INTERRUPTED
         except OSError as exc:
+            log.debug("traceback of the I/O error (shown with -v):", exc_info=True)
             if on_error is not None:
                 on_error(io_error_text(exc))
             print(f"taichi-mpm: error: {io_error_text(exc)}", file=sys.stderr)
             return EXIT_IO_ERROR
         except MemoryError:
+            log.debug("traceback of the MemoryError (shown with -v):", exc_info=True)
             if on_error is not None:
                 on_error("out of memory")
             print("taichi-mpm: error: out of memory; lower the resolution (raise cell_size) or "
