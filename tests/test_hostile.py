@@ -590,3 +590,21 @@ def test_an_interrupted_compare_is_finished_by_resume(tmp_path, capsys, monkeypa
     assert data["summaries"]["selective"]["steps"] == 240
     for name in ("comparison.png", "energy.png", "tip.png", "diagnostics.md"):
         assert (out / name).stat().st_size > 0
+
+
+def test_a_folder_that_cannot_be_written_is_one_line(tmp_path, capsys, monkeypatch):
+    from taichi_mpm.io import folders
+
+    real = os.open
+
+    def read_only(path, *args, **kwargs):  # what a read-only or immutable folder answers
+        if str(path).endswith(MARKER):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(folders.os, "open", read_only)
+    out = tmp_path / "locked"
+    out.mkdir()
+    assert main(["run", "cantilever-elastic", "--out", str(out)] + QUICK) == 2
+    _one_line(capsys, f"cannot write into output folder '{out}': Permission denied")
+    assert list(out.iterdir()) == []
