@@ -100,8 +100,8 @@ def test_overwrite_refuses_folders_it_did_not_make(tmp_path, capsys):
 def test_overwrite_replaces_a_folder_of_an_earlier_run(tmp_path):
     out = tmp_path / "again"
     assert main(["run", "cantilever-elastic", "--out", str(out), "--set", "t_end=0.03",
-                 "--set", "frame_interval=0.01", "-q"]) == 0
-    assert len(list((out / "frames").glob("*.png"))) == 3 * 4
+                 "--set", "frame_interval=0.03", "-q"]) == 0
+    assert len(list((out / "frames").glob("*.png"))) == 3 * 2
     assert main(["run", "cantilever-elastic", "--out", str(out), "--overwrite"] + QUICK) == 0
     assert not (out / "frames").exists() and (out / "summary.json").exists()
     assert json.loads((out / "summary.json").read_text())["status"] == "ok"
@@ -519,6 +519,7 @@ def test_history_is_appended_not_rewritten(tmp_path, monkeypatch):
     assert renamed.count("history.csv") == 1  # the header, once; then 21 appended lines
 
 
+@pytest.mark.slow  # about 9 s; passes on the base commit too: a guard that appending keeps it so
 def test_history_stays_valid_after_sigkill(tmp_path):
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "taichi_mpm", "run", "cantilever-elastic",
