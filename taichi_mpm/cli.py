@@ -17,9 +17,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .app import OutputExistsError, prepare_folder
+from .io.folders import FolderError, refuse_if_busy
+from .io.resume import read_summary
 from .config import PARAMETER_HELP, Config, ConfigError, with_overrides
 from .method import AXES, Method, MethodError, method_from_axes, parse_method
 from .problems.registry import SCENARIOS, check_method, get_scenario
+from .io.limits import MAX_FRAMES, MAX_OUTPUTS
 
 log = logging.getLogger("taichi_mpm")
 
@@ -182,6 +185,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    p.add_argument("--allow-many-outputs", action="store_true",
+                   help=f"allow more than {MAX_OUTPUTS:,} history rows or {MAX_FRAMES:,} frames")
     _add_plugin(p)
     _add_backend(p)
 
@@ -231,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_res.add_argument("folder", type=Path, help="output folder of the run")
     p_res.add_argument("--checkpoint-every", type=float, default=0.0, metavar="T",
                        help="write checkpoint.npz every T seconds of simulated time (0 = never)")
+    _add_plugin(p_res)
     _add_backend(p_res)
     p_study = sub.add_parser("study", formatter_class=fmt,
                              help="verification study: convergence, stability, timestep, grid-crossing, "
@@ -307,8 +313,18 @@ def _report(results: dict, out: Path, quiet: bool) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code."""
+    """Entry point; returns the exit code. Interrupts outside the stepping loop, I/O errors
+    and exhausted memory end in one line too (:mod:`taichi_mpm.guard`)."""
+    from .guard import guarded
+    from .io.folders import mark_unfinished
+
     args = build_parser().parse_args(argv)
+    folder = getattr(args, "out", None) or getattr(args, "folder", None)
+    on_error = None if folder is None else (lambda reason: mark_unfinished(folder, reason))
+    return guarded(lambda: _main(args), on_error)
+
+
+def _main(args: argparse.Namespace) -> int:
     if args.command == "list":
         try:
             load_plugins(args.plugins)
@@ -348,8 +364,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             methods = compare_methods_arg(args)
         for method in methods:
             check_method(config, method)
-        prepare_folder(args.out, args.overwrite)
-    except (ConfigError, CliError, OutputExistsError) as exc:
+        _check_resources(config, args)
+        prepare_folder(args.out, args.overwrite, protect=_case_files(args))
+    except (ConfigError, CliError, OutputExistsError, FolderError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
     from .app import compare_methods, run_case
@@ -377,26 +394,63 @@ def compare_methods_arg(args: argparse.Namespace) -> list[Method]:
     return parse_schemes(args.schemes if args.schemes is not None else "standard,selective")
 
 
+def _case_files(args: argparse.Namespace) -> tuple[Path, ...]:
+    """The case file being run (a folder holding it is never emptied by --overwrite)."""
+    return (Path(args.scenario),) if args.scenario.endswith(".toml") else ()
+
+
+def _check_resources(config: Config, args: argparse.Namespace) -> None:
+    """Refuse resource bombs up front; note the estimate of a large run."""
+    from .io.limits import check_resources, note
+
+    est = check_resources(config, frames=not getattr(args, "no_frames", False),
+                          allow_many_outputs=getattr(args, "allow_many_outputs", True))
+    text = note(config, est)
+    if text and not args.quiet:
+        print(text, file=sys.stderr)
+
+
 def _check_checkpoint_every(value: float) -> None:
     if not (math.isfinite(value) and value >= 0.0):
         raise CliError(f"--checkpoint-every {value!r} is out of range: must be finite and >= 0")
 
 
+def _check_resumable(folder: Path, summary: dict, config: Config, method: Method,
+                     precision: str) -> None:
+    """The checkpoint of ``folder`` is complete and of this configuration, the run fits in
+    memory; then lock the folder (refused while another run holds it)."""
+    from .app import config_hash
+    from .io.checkpoint import read_checkpoint
+    from .io.folders import lock
+    from .io.limits import check_resources, estimate
+
+    n_points = estimate(config).n_points
+    read_checkpoint(folder, n_points, config_hash(config, method, precision))
+    check_resources(config, frames=summary.get("frames_requested", True), allow_many_outputs=True)
+    lock(folder)
+
+
 def run_resume(args: argparse.Namespace) -> int:
     """``taichi-mpm resume DIR``: continue from DIR/checkpoint.npz with DIR's configuration."""
     folder = args.folder
+    from .io.comparison import PLAN_NAME
+
+    if (folder / PLAN_NAME).is_file() and not (folder / "summary.json").exists():
+        return resume_comparison(args)
     try:
         _check_checkpoint_every(args.checkpoint_every)
+        load_plugins(args.plugins)
+        refuse_if_busy(folder)
         summary_path = folder / "summary.json"
         if not (folder / "checkpoint.npz").is_file() or not summary_path.is_file():
             raise CliError(f"'{folder}' holds no resumable run (summary.json and checkpoint.npz)")
-        summary = json.loads(summary_path.read_text())
+        summary, config = read_summary(summary_path)
         if summary.get("status") == "ok":
             raise CliError(f"the run in '{folder}' is complete (status ok); nothing to resume")
-        config = with_overrides(Config(), summary["parameters"])
         method = method_from_axes(summary.get("basis"), summary.get("update"),
                                   summary.get("transfer"), summary["scheme"])
-    except (ConfigError, CliError, ValueError, KeyError) as exc:
+        _check_resumable(folder, summary, config, method, summary.get("precision", args.precision))
+    except (ConfigError, CliError, ValueError, KeyError, FolderError) as exc:
         return _fail(exc)
     init_taichi(args.arch, summary.get("precision", args.precision), args.deterministic)
     from .app import run_case
@@ -406,6 +460,39 @@ def run_resume(args: argparse.Namespace) -> int:
                       checkpoint_every=args.checkpoint_every, resume=True,
                       progress=not args.quiet)
     results = {method.label: result}
+    _report(results, folder, args.quiet)
+    return _exit_code(results)
+
+
+def resume_comparison(args: argparse.Namespace) -> int:
+    """``taichi-mpm resume DIR`` on a ``compare`` folder: finish the schemes, draw the figures."""
+    from .io.comparison import finished_summary, read_plan
+    from .io.folders import lock
+
+    folder = args.folder
+    try:
+        refuse_if_busy(folder)
+        load_plugins(args.plugins)
+        plan, config = read_plan(folder)
+        methods = parse_methods(",".join(plan["methods"]), flag=f"'{folder}' comparison plan")
+        for method in methods:
+            sub = folder / method.label
+            if (sub / "checkpoint.npz").is_file() and finished_summary(sub) is None:
+                summary, sub_config = read_summary(sub / "summary.json")
+                if sub_config != config:
+                    raise CliError(f"'{sub / 'summary.json'}' is of another configuration than "
+                                   f"'{folder}'s comparison plan")
+                _check_resumable(sub, summary, config, method, plan["precision"])
+        _check_resources(config, argparse.Namespace(no_frames=not plan["frames"], quiet=args.quiet,
+                                                    allow_many_outputs=True))
+        lock(folder)
+    except (ConfigError, CliError, FolderError) as exc:
+        return _fail(exc)
+    init_taichi(args.arch, plan["precision"], args.deterministic)
+    from .app import compare_methods
+
+    results = compare_methods(config, methods, plan["scenario"], folder, frames=plan["frames"],
+                              progress=not args.quiet, resume=True)
     _report(results, folder, args.quiet)
     return _exit_code(results)
 
@@ -423,7 +510,7 @@ def run_study(args: argparse.Namespace) -> int:
         if sizes is not None and args.name == "timestep" and len(sizes) != 1:
             raise CliError("--cell-sizes for the timestep study takes one value")
         prepare_folder(args.out, args.overwrite)
-    except (CliError, OutputExistsError) as exc:
+    except (CliError, OutputExistsError, FolderError) as exc:
         return _fail(exc)
     init_taichi(args.arch, args.precision, args.deterministic)
     kwargs: dict = {"methods": methods} if methods is not None else {}
