@@ -11,7 +11,7 @@ from taichi_mpm import Plane, build_solver, get_scenario
 from taichi_mpm.verify.diagnostics import mises, wrong_signed_shear
 from taichi_mpm.engine.driver import simulate
 from taichi_mpm.verify.reference import Cantilever
-from taichi_mpm.method.integration import INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
+from taichi_mpm.method.integration import BBAR, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD
 
 # the tolerances below were derived from these three schemes' measured offsets; the B-bar
 # variants are held to the theory-based convergence tests in test_verification.py instead
@@ -129,7 +129,9 @@ def test_selective_has_less_parasitic_shear_than_standard(elastic_runs):
         assert measures[s]["max_positive"] < 0.1 * std["max_positive"]
 
 
-@pytest.mark.parametrize("scheme", list(INTEGRATIONS), ids=lambda s: s.label)
+# the return mapping does not depend on the rule; these three cover the point, the centre-shear
+# and the B-bar strain paths that feed it (the others combine them)
+@pytest.mark.parametrize("scheme", [STANDARD, SELECTIVE, BBAR], ids=lambda s: s.label)
 def test_plastic_run_stays_on_or_inside_the_yield_surface(scheme):
     solver = build_solver(PLASTIC, scheme)
     worst = 0.0

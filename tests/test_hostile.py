@@ -1,7 +1,6 @@
 """Issue 12: hostile but fair use. Data safety of --overwrite, the folder lock, t = 0 stops,
 resource bombs, responsiveness, I/O errors, corrupt resume inputs, durable history, leftovers."""
 import errno
-import fcntl
 import hashlib
 import json
 import os

@@ -9,8 +9,8 @@ from taichi_mpm.engine.solver import KernelPath
 
 FREE = get_scenario("free-block").config  # no supports, no gravity, uniform velocity (1, -0.5)
 # every basis, update order and transfer at least once, and the centre-reading rules
-PATH_METHODS = ["standard", "selective-bbar", "gimp+selective-consistent", "bspline2+usf+apic",
-                "bspline3+usl+pic+selective", "musl-unremapped+blend+bbar"]
+PATH_METHODS = ["musl-unremapped+blend+selective-bbar", "gimp+selective-consistent",
+                "bspline2+usf+apic", "bspline3+usl+pic+selective"]
 
 
 @pytest.mark.parametrize("path", list(KernelPath), ids=lambda p: p.value)

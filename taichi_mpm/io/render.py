@@ -173,21 +173,27 @@ def write_frames(snapshots: Sequence[Snapshot], folder: Path, title: str, spacin
     return written
 
 
+COMPARISON_COLUMNS_MAX = 4  # more methods than this: one row per method instead of per field
+
+
 def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, spacing: float,
                       fields: Sequence[str] = FRAME_FIELDS) -> None:
-    """The paper's layout: one row per field, one column per scheme, shared range per row."""
+    """The paper's layout: one row per field, one column per method, shared range per field.
+    With more than COMPARISON_COLUMNS_MAX methods the grid is transposed (one row per method,
+    one column per field) so that every panel stays readable."""
     labels = list(finals)
     snaps = [finals[k] for k in labels]
     view = View.of(snaps, spacing)
     aspect = (view.ymax - view.ymin) / (view.xmax - view.xmin)
-    ncol = len(labels)
-    fig, axes = plt.subplots(len(fields), ncol, squeeze=False, layout="constrained", dpi=DPI,
-                             figsize=(4.6 * ncol + 1.0, len(fields) * (4.6 * aspect + 0.9)))
-    for row, field in enumerate(fields):
+    by_method = len(labels) > COMPARISON_COLUMNS_MAX
+    nrow, ncol = (len(labels), len(fields)) if by_method else (len(fields), len(labels))
+    fig, axes = plt.subplots(nrow, ncol, squeeze=False, layout="constrained", dpi=DPI,
+                             figsize=(4.6 * ncol + 1.0, nrow * (4.6 * aspect + 0.9)))
+    for f, field in enumerate(fields):
         lo, hi = colour_limits(field, snaps)
         cmap = _colour_map(field)
-        for col, (label, snap) in enumerate(zip(labels, snaps)):
-            ax = axes[row, col]
+        for m, (label, snap) in enumerate(zip(labels, snaps)):
+            ax = axes[m, f] if by_method else axes[f, m]
             values = stress_field(snap, field)
             image = rasterise(snap.x, values, view)
             im = ax.imshow(image, origin="lower", cmap=cmap, vmin=lo, vmax=hi,
@@ -195,9 +201,12 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
                            extent=raster_extent(image, view))
             _style_axes(ax, view)
             ax.set_title(f"{FIELD_LABELS[field]}, {label}\n{_range_text(values)}", fontsize=9)
-        fig.colorbar(im, ax=list(axes[row, :]), label=f"{FIELD_LABELS[field]} (Pa)", shrink=0.9)
+        panels = list(axes[:, f]) if by_method else list(axes[f, :])
+        fig.colorbar(im, ax=panels, label=f"{FIELD_LABELS[field]} (Pa)", shrink=0.9,
+                     location="bottom" if by_method else "right", aspect=40 if by_method else 20)
     t = snaps[0].t
-    fig.suptitle(f"{scenario}: {' vs '.join(labels)}, t = {t:.3f} s")
+    names = " vs ".join(labels) if not by_method else f"{len(labels)} methods"
+    fig.suptitle(f"{scenario}: {names}, t = {t:.3f} s")
     _save(fig, path)
 
 
@@ -321,7 +330,7 @@ def study_figure(result: dict, path: Path) -> None:
         colours = [f"C{sorted({q['basis'] for q in ok}).index(r['basis'])}" for r in ok]
         panels = (("tip_error_fe", "tip error against 2-D FE at t = 1 s (%)", 100.0),
                   ("sxy_max", r"largest $\sigma_{xy}$ (Pa; > 0 is wrong-signed)", 1.0),
-                  ("wall_time_s", "stepping wall time (s)", 1.0))
+                  ("wall_time_s", "wall time of the run loop, shared machine (s)", 1.0))
         for ax, (key, title, scale) in zip(axes, panels):
             ax.bar(x, [scale * r[key] for r in ok], color=colours)
             ax.axhline(0.0, color="k", lw=0.8)
