@@ -188,7 +188,8 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
     by_method = len(labels) > COMPARISON_COLUMNS_MAX
     nrow, ncol = (len(labels), len(fields)) if by_method else (len(fields), len(labels))
     fig, axes = plt.subplots(nrow, ncol, squeeze=False, layout="constrained", dpi=DPI,
-                             figsize=(4.6 * ncol + 1.0, nrow * (4.6 * aspect + 0.9)))
+                             figsize=(4.6 * ncol + 1.0,
+                                      nrow * (4.6 * aspect + (1.3 if by_method else 0.9)) + 0.6))
     for f, field in enumerate(fields):
         lo, hi = colour_limits(field, snaps)
         cmap = _colour_map(field)
