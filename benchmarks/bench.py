@@ -1,7 +1,7 @@
 """taichi_mpm benchmark: one run measures everything, writes JSON, Markdown and a PNG.
 
-    python benchmarks/bench.py --out benchmarks/results          # full (about 15 minutes)
-    python benchmarks/bench.py --out /tmp/bench --quick          # a smoke run (about a minute warm)
+    python benchmarks/bench.py --out benchmarks/results          # full (about 23 minutes cold)
+    python benchmarks/bench.py --out /tmp/bench --quick          # a smoke run (about 2 minutes warm)
 
 Measured, each in fresh worker processes (the thread count and the offline cache
 are per process):
@@ -203,7 +203,11 @@ def worker_paper(threads: int, repeats: int, precision: str, methods: list[str])
     cfg = get_scenario("cantilever-plastic").config
     for label in methods:
         method = parse_method(label)
-        solver = build_solver(cfg, method)
+        try:
+            solver = build_solver(cfg, method)
+        except ValueError as exc:  # a combination the package refuses (ConfigError, MethodError)
+            out["results"].append({"method": label, "axes": method.axes(), "refused": str(exc)})
+            continue
         start = time.perf_counter()
         solver.compile()
         compile_s = time.perf_counter() - start
@@ -542,8 +546,12 @@ def markdown(r: dict) -> str:
               "| faster than real time | compile (s) | tip deflection (m) |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in r["paper"]["results"]:
-        t = med(row["times_s"])
         a = row["axes"]
+        if "refused" in row:
+            lines.append(f"| {row['method']} | {a['basis']} | {a['update']} | {a['transfer']} | "
+                         f"{a['integration']} | refused: {row['refused']} | - | - | - | - | - |")
+            continue
+        t = med(row["times_s"])
         flag = "" if t <= PAPER_TARGET_S else " (over target)"
         lines.append(f"| {row['method']} | {a['basis']} | {a['update']} | {a['transfer']} | "
                      f"{a['integration']} | {row['kernel_path']} | {t:.3f}{flag} | {spread(row['times_s'])} | "
