@@ -136,7 +136,7 @@ def worker_throughput(threads: int, cells: int, basis: str, paths: list[str], re
 
     n_ref, times_ref = _timed_steps(ref_steps, ti.sync, target_s, repeats)
     out["n_points"] = npts
-    out["default_path"] = default_path(npts).value
+    out["default_path"] = default_path(npts, method.basis.stencil).value
     out["reference"] = {"steps": n_ref, "times_s": times_ref, "compile_and_step_s": compile_s,
                         "updates_per_s": [npts * n_ref / t for t in times_ref]}
     return out
@@ -196,17 +196,20 @@ def worker_paper(threads: int, repeats: int, precision: str, methods: list[str])
     """Stepping time of the paper's problem per method: build and compile once, then
     ``repeats`` times restore the initial state and time advance(total_steps) + sync."""
     ti = _init(threads, precision)
-    from taichi_mpm import build_solver, get_scenario, parse_method
+    from taichi_mpm import AXES, build_solver, get_scenario, parse_method
     from taichi_mpm.verify.diagnostics import stress_extremes
 
     out = {"precision": precision, "results": []}
     cfg = get_scenario("cantilever-plastic").config
     for label in methods:
-        method = parse_method(label)
         try:
+            method = parse_method(label)
             solver = build_solver(cfg, method)
-        except ValueError as exc:  # a combination the package refuses (ConfigError, MethodError)
-            out["results"].append({"method": label, "axes": method.axes(), "refused": str(exc)})
+        except ValueError as exc:  # a combination the package refuses (MethodError, ConfigError)
+            axes = {name: axis.default.label for name, axis in AXES.items()}
+            for part in label.split("+"):
+                axes.update({name: part for name, axis in AXES.items() if part in axis.labels()})
+            out["results"].append({"method": label, "axes": axes, "refused": str(exc)})
             continue
         start = time.perf_counter()
         solver.compile()

@@ -65,13 +65,18 @@ class KernelPath(enum.Enum):
     COLOURED = "coloured"
 
 
-def default_path(n_points: int) -> KernelPath:
-    """On the CPU: FUSED on one thread or up to FUSED_MAX_POINTS, else COLOURED.
-    On a GPU: SCATTER (hardware atomics, thousands of threads)."""
+def default_path(n_points: int, stencil: int = 2) -> KernelPath:
+    """On the CPU: FUSED on one thread, up to FUSED_MAX_POINTS, and for every stencil wider than
+    linear; else COLOURED. On a GPU: SCATTER (hardware atomics, thousands of threads).
+
+    Measured (benchmarks/README.md): on one thread the fused kernel is the fastest or within the
+    spread for every basis up to 1M points; with two threads the coloured path won only for the
+    linear basis and only on an unloaded machine, and for the wider stencils its kernels take
+    from half a minute (bspline2) to three minutes (bspline3) to compile."""
     cfg = ti.lang.impl.current_cfg()
     if cfg.arch not in (ti.x64, ti.arm64):
         return KernelPath.SCATTER
-    if cfg.cpu_max_num_threads == 1 or n_points <= FUSED_MAX_POINTS:
+    if cfg.cpu_max_num_threads == 1 or n_points <= FUSED_MAX_POINTS or stencil > 2:
         return KernelPath.FUSED
     return KernelPath.COLOURED
 
@@ -183,7 +188,7 @@ class Solver:
         # dt overrides config.time_step, unchecked: only for stability studies past h / c
         self.dt = config.time_step if dt is None else dt
         self.step_count = 0
-        self.path = default_path(state.n_points) if path is None else path
+        self.path = default_path(state.n_points, method.basis.stencil) if path is None else path
         self._plan = plan(method)
         self._needs_vL = needs_updated_velocity(method)
         # the grid velocity that the strain and the motion read
