@@ -346,36 +346,51 @@ class Solver:
 
     # ----- contributions of one point to one node -----
     @ti.func
-    def _contribution(self, p, W, I, X, a, c, b, m: ti.template(), ph: ti.template()):
-        """Mass N M_p, force -V_p sigma_p . G + N M_p b and momentum N M_p v_p (plus the APIC
-        affine part) that point p gives stencil node (a, c) at grid index I; the parts the pass
-        does not scatter are zero (and compile away)."""
+    def _point_data(self, p, m: ti.template(), ph: ti.template()):
+        """M_p, V_p, sigma_p, v_p and C_p, loaded once per point for all its stencil nodes
+        (what the pass does not read stays zero and compiles away)."""
         s = self.state
+        M, V = s.M_p[p], 0.0
+        sig = ti.Vector.zero(float, 4)
+        v = ti.Vector.zero(float, DIM)
+        C = ti.Matrix.zero(float, DIM, DIM)
+        if ti.static(ph.force):
+            V, sig = s.V_p[p], s.sigma_p[p]
+        if ti.static(ph.momentum):
+            v = s.v_p[p]
+            if ti.static(m.transfer.affine):
+                C = s.C_p[p]
+        return M, V, sig, v, C
+
+    @ti.func
+    def _contribution(self, M, V, sig, v, C, W, I, X, a, c, b, m: ti.template(),
+                      ph: ti.template()):
+        """Mass N M_p, force -V_p sigma_p . G + N M_p b and momentum N M_p v_p (plus the APIC
+        affine part) that a point gives stencil node (a, c) at grid index I; the parts the pass
+        does not scatter are zero (and compile away)."""
         N, G = self._shape(W, a, c)
         dm = 0.0
         df = ti.Vector.zero(float, DIM)
         dmv = ti.Vector.zero(float, DIM)
         if ti.static(ph.mass):
-            dm = N * s.M_p[p]
+            dm = N * M
         if ti.static(ph.force):
-            sig = s.sigma_p[p]
             Gs = G  # gradient paired with the shear stress
             Gc = G
             if ti.static(m.integration.uses_centre):
                 Gc = self._reduced_gradient(W, a, c)
             if ti.static(m.integration.shear_force_at_centre):
                 Gs = Gc
-            f_int = -s.V_p[p] * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1],
-                                           sig[3] * Gs[0] + sig[1] * G[1]])
+            f_int = -V * ti.Vector([sig[0] * G[0] + sig[3] * Gs[1], sig[3] * Gs[0] + sig[1] * G[1]])
             if ti.static(m.integration.volumetric_at_centre):
                 # transpose of the B-bar dilatation swap: the in-plane mean stress pairs with G_ic
-                f_int -= s.V_p[p] * 0.5 * (sig[0] + sig[1]) * (Gc - G)
-            df = f_int + N * s.M_p[p] * b
+                f_int -= V * 0.5 * (sig[0] + sig[1]) * (Gc - G)
+            df = f_int + N * M * b
         if ti.static(ph.momentum):
-            v = s.v_p[p]
+            u = v
             if ti.static(m.transfer.affine):
-                v += s.C_p[p] @ ((I - X) * self._h)
-            dmv = N * s.M_p[p] * v
+                u += C @ ((I - X) * self._h)
+            dmv = N * M * u
         return dm, df, dmv
 
     @ti.func
@@ -385,9 +400,10 @@ class Solver:
         b = ti.Vector.zero(float, DIM)
         if ti.static(ph.force):
             b = self._body_force(s.x_p[p], step)
+        M, V, sig, v, C = self._point_data(p, m, ph)
         for a, c in ti.static(ti.ndrange(S, S)):
             I = base + ti.Vector([a, c])
-            dm, df, dmv = self._contribution(p, W, I, X, a, c, b, m, ph)
+            dm, df, dmv = self._contribution(M, V, sig, v, C, W, I, X, a, c, b, m, ph)
             if ti.static(ph.mass):
                 s.m_i[I] += dm
             if ti.static(ph.force):
@@ -659,9 +675,11 @@ class Solver:
             b = ti.Vector.zero(float, DIM)
             if ti.static(ph.force):
                 b = self._body_force(s.x_p[p], step)
+            M, V, sig, v, C = self._point_data(p, m, ph)
             for a, c in ti.static(ti.ndrange(S, S)):
                 q = ti.static(S * a + c)
-                pm, pf, pmv = self._contribution(p, W, base + ti.Vector([a, c]), X, a, c, b, m, ph)
+                pm, pf, pmv = self._contribution(M, V, sig, v, C, W, base + ti.Vector([a, c]), X,
+                                                 a, c, b, m, ph)
                 dm[q] += pm
                 for e in ti.static(range(DIM)):
                     df[q, e] += pf[e]
