@@ -186,12 +186,18 @@ GAUSS3 = 0.5 * 0.6 ** 0.5  # 3-point Gauss rule on a unit span: centre, centre -
 
 
 @ti.func
-def _bspline2_at(Y, base, lhat):
-    w = ti.Vector.zero(float, 3)
-    dw = ti.Vector.zero(float, 3)
-    for k in ti.static(range(3)):
-        w[k], dw[k] = _bspline2_1d(Y - (base + k))
+def _sample(kernel: ti.template(), S: ti.template(), Y, base):
+    """A 1-D ``kernel(xi) -> (S, dS/dxi)`` at the S nodes from ``base``, seen from Y."""
+    w = ti.Vector.zero(float, S)
+    dw = ti.Vector.zero(float, S)
+    for k in ti.static(range(S)):
+        w[k], dw[k] = kernel(Y - (base + k))
     return w, dw
+
+
+@ti.func
+def _bspline2_at(Y, base, lhat):
+    return _sample(_bspline2_1d, 3, Y, base)
 
 
 def _table(kernel, offsets, points):
@@ -267,11 +273,7 @@ def _bspline3_weights(X, lhat):
 
 @ti.func
 def _bspline3_at(Y, base, lhat):
-    w = ti.Vector.zero(float, 4)
-    dw = ti.Vector.zero(float, 4)
-    for k in ti.static(range(4)):
-        w[k], dw[k] = _bspline3_1d(Y - (base + k))
-    return w, dw
+    return _sample(_bspline3_1d, 4, Y, base)
 
 
 @ti.func
