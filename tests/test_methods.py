@@ -214,3 +214,23 @@ def test_a_plugin_rule_runs_beside_the_built_ins(tmp_path):
     assert tip["selective-consistent"] < tip["standard"] < tip["gauss-shear"] < 0
     wrong = {m: v["wrong_signed_shear"]["max_positive"] for m, v in s.items()}
     assert wrong["gauss-shear"] > wrong["standard"] > 10.0 > wrong["selective-consistent"]
+
+
+def test_a_restart_carries_the_apic_state():
+    # checkpoints restore every point field, the affine velocity C_p included: a run stopped and
+    # continued from its snapshot ends bit for bit where the straight run does (fused path,
+    # serial loops: same operations in the same order)
+    cfg = get_scenario("cantilever-elastic").config
+    method = parse_method("bspline2+apic")
+    straight = build_solver(cfg, method)
+    straight.advance(800)
+    half = build_solver(cfg, method)
+    half.advance(400)
+    snap = half.snapshot()
+    assert np.abs(snap.affine).max() > 0.0
+    resumed = build_solver(cfg, method)
+    resumed.restore(snap)
+    resumed.advance(400)
+    a, b = straight.snapshot(), resumed.snapshot()
+    for key in ("x", "v", "stress", "affine"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
