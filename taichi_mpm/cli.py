@@ -11,6 +11,7 @@ import contextlib
 import io
 import logging
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,12 +41,23 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
+def available_cpus() -> int:
+    """The CPUs this process may run on (its affinity, as cluster schedulers and containers
+    set it), not the machine's count."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def init_taichi(arch: str = "cpu", precision: str = "f64", deterministic: bool = False,
-                fast_compile: bool = False) -> None:
+                fast_compile: bool = False, threads: int | None = None) -> None:
     """``ti.init`` for ``arch`` and ``precision``, unless Taichi already runs with both.
 
-    ``deterministic`` runs the CPU backend on one thread, so that the parallel kernels' atomic
-    sums are added in a fixed order and repeated runs agree bit for bit. ``fast_compile`` turns
+    The CPU backend runs ``threads`` threads (default: :func:`available_cpus`); the default
+    kernel path follows that count. ``deterministic`` runs it on one thread, so that the
+    parallel kernels' atomic sums are added in a fixed order and repeated runs agree bit for
+    bit. ``fast_compile`` turns
     off Taichi's advanced IR optimisation: kernels compile about twice as fast and run a few per
     cent slower, with results that differ in round-off only (the test suite uses it).
     """
@@ -57,9 +69,9 @@ def init_taichi(arch: str = "cpu", precision: str = "f64", deterministic: bool =
     if impl.get_runtime().prog is not None and not deterministic:
         cfg = impl.current_cfg()
         same_arch = (arch == "cpu" and cfg.arch in (ti.x64, ti.arm64)) or cfg.arch == target
-        if same_arch and cfg.default_fp == fp:
+        if same_arch and cfg.default_fp == fp and threads in (None, cfg.cpu_max_num_threads):
             return
-    extra = {"cpu_max_num_threads": 1} if deterministic else {}
+    extra = {"cpu_max_num_threads": 1 if deterministic else (threads or available_cpus())}
     if fast_compile:
         extra["advanced_optimization"] = False
     banner = io.StringIO()  # ti.init prints "[Taichi] Starting on arch=..." to stdout
@@ -171,6 +183,8 @@ def _add_backend(p: argparse.ArgumentParser) -> None:
     p.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend")
     p.add_argument("--precision", choices=("f64", "f32"), default="f64",
                    help="floating-point precision of all fields")
+    p.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="CPU threads (default: the CPUs this process may use, from its affinity)")
     p.add_argument("--deterministic", action="store_true",
                    help="one CPU thread: bitwise repeatable parallel kernels")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
@@ -324,6 +338,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
+    threads = getattr(args, "threads", None)
+    if threads is not None and threads < 1:
+        return _fail(f"--threads {threads} is out of range: must be an integer >= 1")
+    if threads is not None and threads > 1 and getattr(args, "deterministic", False):
+        return _fail(f"--threads {threads} contradicts --deterministic, which runs one thread")
     if args.command == "list":
         try:
             load_plugins(args.plugins)
@@ -367,7 +386,7 @@ def _main(args: argparse.Namespace) -> int:
         prepare_folder(args.out, args.overwrite, protect=_case_files(args))
     except (ConfigError, CliError, OutputExistsError, FolderError) as exc:
         return _fail(exc)
-    init_taichi(args.arch, args.precision, args.deterministic)
+    init_taichi(args.arch, args.precision, args.deterministic, threads=args.threads)
     from .app import compare_methods, run_case
 
     progress = not args.quiet
@@ -451,7 +470,8 @@ def run_resume(args: argparse.Namespace) -> int:
         _check_resumable(folder, summary, config, method, summary.get("precision", args.precision))
     except (ConfigError, CliError, ValueError, KeyError, FolderError) as exc:
         return _fail(exc)
-    init_taichi(args.arch, summary.get("precision", args.precision), args.deterministic)
+    init_taichi(args.arch, summary.get("precision", args.precision), args.deterministic,
+                threads=args.threads)
     from .app import run_case
 
     result = run_case(config, method, summary["scenario"], folder,
@@ -487,7 +507,7 @@ def resume_comparison(args: argparse.Namespace) -> int:
         lock(folder)
     except (ConfigError, CliError, FolderError) as exc:
         return _fail(exc)
-    init_taichi(args.arch, plan["precision"], args.deterministic)
+    init_taichi(args.arch, plan["precision"], args.deterministic, threads=args.threads)
     from .app import compare_methods
 
     results = compare_methods(config, methods, plan["scenario"], folder, frames=plan["frames"],
@@ -511,7 +531,7 @@ def run_study(args: argparse.Namespace) -> int:
         prepare_folder(args.out, args.overwrite)
     except (CliError, OutputExistsError, FolderError) as exc:
         return _fail(exc)
-    init_taichi(args.arch, args.precision, args.deterministic)
+    init_taichi(args.arch, args.precision, args.deterministic, threads=args.threads)
     kwargs: dict = {"methods": methods} if methods is not None else {}
     if sizes is not None:
         kwargs["cell_size" if args.name == "timestep" else "cell_sizes"] = (

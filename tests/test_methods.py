@@ -234,3 +234,29 @@ def test_a_restart_carries_the_apic_state():
     a, b = straight.snapshot(), resumed.snapshot()
     for key in ("x", "v", "stress", "affine"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+
+
+def test_threads_follow_the_affinity_and_the_flag(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from taichi_mpm.cli import available_cpus
+
+    assert available_cpus() == len(os.sched_getaffinity(0))
+    # a run pinned to one CPU (as a scheduler or container hands it out) uses one thread and
+    # the one-thread default path; --threads sets the count explicitly (fresh processes: the
+    # test session's own Taichi is already initialised)
+    base = [sys.executable, "-m", "taichi_mpm", "run", "free-block", "--no-frames", "-q",
+            "--set", "t_end=0.01"]
+    one_cpu = min(os.sched_getaffinity(0))
+    cases = {"pinned": (lambda: os.sched_setaffinity(0, {one_cpu}), [], 1),
+             "flag": (None, ["--threads", "1"], 1)}
+    for name, (pin, extra, expected) in cases.items():
+        out = tmp_path / name
+        done = subprocess.run(base + extra + ["--out", str(out)], capture_output=True,
+                              text=True, timeout=120, preexec_fn=pin)
+        assert done.returncode == 0, done.stderr
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["threads"] == expected and summary["kernel_path"] == "fused"
+    assert main(["run", "free-block", "--threads", "0", "--out", str(tmp_path / "bad")]) == 2
