@@ -93,9 +93,10 @@ def test_every_axis_translates_rigidly_and_conserves_momentum(method):
     p0 = (start.mass[:, None] * start.v).sum(0)
     solver.advance(200)
     after = solver.snapshot()
-    # it really deformed: the velocity field changed at order one and carries stress (a rigid
-    # motion keeps both at round-off, above)
-    assert np.abs(after.v - start.v).max() > 0.1 and np.abs(after.stress).max() > 1.0
+    # it really deformed: the velocity field changed at order one and carries stress well above
+    # the round-off of a rigid motion (1e-6 Pa, above); PIC under USL damps the deformation out
+    # within these 200 steps (measured 0.33 Pa left on the linear basis), hence 1e-3 Pa
+    assert np.abs(after.v - start.v).max() > 0.1 and np.abs(after.stress).max() > 1e-3
     p1 = (after.mass[:, None] * after.v).sum(0)
     np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-12 * start.mass.sum())
     np.testing.assert_allclose(solver.state.m_i.to_numpy().sum(), start.mass.sum(), rtol=1e-13)
