@@ -88,6 +88,11 @@ class State:
         # run bookkeeping
         self.first_bad_step = ti.field(ti.i32, ())  # first step with a non-finite or lost point
         self.bad_reason = ti.field(ti.i32, ())  # bit 1: non-finite, bit 2: point left the grid
+        # one packed copy of every point quantity (snapshot()): one kernel and one transfer.
+        # Declared with the rest so that all of a model's fields (and its solver's, declared
+        # before the first kernel launch) form one SNode tree: Taichi's LLVM backends allow 512
+        # trees per process, and a study or test session builds hundreds of models.
+        self._packed = ti.field(float, (n_points, sum(w for _, w in self._COLUMNS)))
 
     def load(self, points: dict[str, np.ndarray], free_dofs: np.ndarray) -> None:
         """Fill the fields from numpy arrays (keys as in :class:`Snapshot`)."""
@@ -118,8 +123,6 @@ class State:
 
     def snapshot(self, t: float, step: int) -> Snapshot:
         """Copy the point state to numpy."""
-        if not hasattr(self, "_packed"):
-            self._packed = ti.field(float, (self.n_points, sum(w for _, w in self._COLUMNS)))
         self._pack()
         data = self._packed.to_numpy()
         out: dict[str, np.ndarray] = {}

@@ -165,6 +165,9 @@ def build_solver(config: Config, method: Method | Integration | None = None, pat
     grid = grid_spec(config)
     points = seed_points(config)
     state = State(len(points["x0"]), grid)
-    state.load(points, free_dofs(config, grid))
     load = GravityRamp(config.gravity, config.ramp_time, config.ramp_shape is RampShape.COSINE)
-    return Solver(config, method, state, load, path=path, dt=dt)
+    # the solver declares its fields before state.load launches the first kernel, so the model
+    # and its solver share one SNode tree (see State)
+    solver = Solver(config, method, state, load, path=path, dt=dt)
+    state.load(points, free_dofs(config, grid))
+    return solver
