@@ -18,12 +18,11 @@ from taichi_mpm.cli import CliError, init_taichi, parse_methods, parse_schemes
 from taichi_mpm.io.folders import FolderError
 from taichi_mpm.io.output import atomic_write
 from taichi_mpm.problems.registry import get_scenario
+from taichi_mpm.verify.studies import PAPER_FIG2
 
 # both readings of the paper's text: the default, and the one that reproduces its Fig. 2 (README)
 FIGURES = {"elastic": "cantilever-elastic", "plastic": "cantilever-plastic",
            "elastic-paper": "cantilever-elastic-paper", "plastic-paper": "cantilever-plastic-paper"}
-PAPER_FIG2 = {"standard": (-12151, 12051, -1916, 715, 22, 3965),
-              "selective": (-13192, 13094, -1666, 245, 72, 3989)}
 
 
 def fig2_table(results: dict) -> str:

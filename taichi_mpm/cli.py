@@ -134,7 +134,7 @@ def single_method(args: argparse.Namespace) -> Method:
         if args.method:
             for axis, flag in (("basis", args.basis), ("update", args.update),
                                ("transfer", args.transfer), ("integration", args.scheme)):
-                named = getattr(parse_method(args.method), axis) != AXES[axis].default
+                named = getattr(base, axis) != AXES[axis].default
                 if flag is not None and named and flag != getattr(base, axis).label:
                     raise CliError(f"--method '{args.method}' and --{'scheme' if axis == 'integration' else axis} "
                                    f"'{flag}' disagree on the {axis} axis")

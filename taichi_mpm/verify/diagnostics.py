@@ -67,16 +67,17 @@ def profile_errors(snapshot: Snapshot, beam, cell_size: float, factor: float = 1
     return out
 
 
-def within_cell_scatter(snapshot: Snapshot, cell_size: float) -> float:
-    """Mean over cells of the standard deviation of sigma_xy among the points of each
-    (initial) cell, relative to the mean |sigma_xy|; 0 for a field constant per cell."""
+def within_cell_scatter(snapshot: Snapshot, cell_size: float, component: str = "sxy") -> float:
+    """Mean over cells of the standard deviation of one stress component (sigma_xy by default)
+    among the points of each (initial) cell, relative to its mean magnitude; 0 for a field
+    constant per cell."""
     cells = np.floor(snapshot.x0 / cell_size).astype(np.int64)
     key = cells[:, 0] * 1_000_003 + cells[:, 1]
     _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
-    sxy = snapshot.stress[:, 3]
-    mean = np.bincount(inverse, sxy) / counts
-    var = np.bincount(inverse, sxy ** 2) / counts - mean ** 2
-    scale = np.abs(sxy).mean()
+    s = stress_field(snapshot, component)
+    mean = np.bincount(inverse, s) / counts
+    var = np.bincount(inverse, s ** 2) / counts - mean ** 2
+    scale = np.abs(s).mean()
     return float(np.sqrt(np.maximum(var, 0.0)).mean() / scale) if scale > 0 else 0.0
 
 

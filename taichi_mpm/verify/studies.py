@@ -254,7 +254,7 @@ def grid_crossing(methods: Sequence[Method] | None = None,
                     row.update({key: float(np.sqrt(np.mean(vals)) / amp) for key, vals in (
                         ("sxx_error", err), ("sxx_noise", noise), ("shear_noise", shear),
                         ("syy_noise", syy), ("amplitude_error", aerr))})
-                    row["within_cell_scatter_sxx"] = _scatter(last, 0, h)
+                    row["within_cell_scatter_sxx"] = within_cell_scatter(last, h, "sxx")
                 else:
                     row["failure"] = failure[1]
                 log.info("grid crossing %s U=%g: %s", method.label, U, row)
@@ -263,18 +263,6 @@ def grid_crossing(methods: Sequence[Method] | None = None,
             "t_end": t_end, "amplitude_Pa": None, "rows": rows,
             "criterion": "RMS over all points and outputs, relative to rho c V0; exact: "
                          "sigma_xx = -rho c V0 sin(pi X/L) sin(pi c t/L), sigma_yy = sigma_xy = 0"}
-
-
-def _scatter(snapshot, component: int, cell_size: float) -> float:
-    """Mean within-cell standard deviation of one stress component over its mean |value|."""
-    cells = np.floor(snapshot.x0 / cell_size).astype(np.int64)
-    key = cells[:, 0] * 1_000_003 + cells[:, 1]
-    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
-    s = snapshot.stress[:, component]
-    mean = np.bincount(inverse, s) / counts
-    var = np.bincount(inverse, s ** 2) / counts - mean ** 2
-    scale = np.abs(s).mean()
-    return float(np.sqrt(np.maximum(var, 0.0)).mean() / scale) if scale > 0 else 0.0
 
 
 def bases_methods() -> tuple[Method, ...]:
@@ -326,12 +314,11 @@ READING_DTS = (5e-5, 1e-4, 1.25e-4, 2e-4)
 
 
 def _extremes(snap) -> dict[str, float]:
-    from .diagnostics import mises
+    """The six extremes of Fig. 2 (EXTREMES), from :func:`stress_extremes`."""
+    from .diagnostics import stress_extremes
 
-    m = mises(snap.stress)
-    return dict(zip(EXTREMES, (float(snap.stress[:, 0].min()), float(snap.stress[:, 0].max()),
-                               float(snap.stress[:, 3].min()), float(snap.stress[:, 3].max()),
-                               float(m.min()), float(m.max()))))
+    ext = stress_extremes(snap)
+    return dict(zip(EXTREMES, (*ext["sxx"], *ext["sxy"], *ext["mises"])))
 
 
 def readings(methods: Sequence[Method] | None = None, dts: Sequence[float] = READING_DTS,
@@ -420,9 +407,9 @@ def plastic_stability(t_end: float = PLASTIC_STABILITY_END, dts: Sequence[float]
     dt_rows = []
     for dt in dts:
         cfg = get_scenario("cantilever-plastic-paper").config.replace(dt=dt)
-        run = _run(cfg, parse_method("selective"))
-        dt_rows.append({"dt": dt, "selective_sxy_max_at_1s": _extremes(run["snapshot"])["sxy_max"],
-                        "selective_mises_min_at_1s": _extremes(run["snapshot"])["mises_min"]})
+        ext = _extremes(_run(cfg, parse_method("selective"))["snapshot"])
+        dt_rows.append({"dt": dt, "selective_sxy_max_at_1s": ext["sxy_max"],
+                        "selective_mises_min_at_1s": ext["mises_min"]})
     return {"series": series, "dt_table": dt_rows, "t_end": t_end}
 
 
