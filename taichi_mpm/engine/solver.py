@@ -225,11 +225,6 @@ class Solver:
         self._sigma_0 = config.yield_stress if config.is_plastic else 0.0
 
     @property
-    def scheme(self):
-        """The integration rule of the method."""
-        return self.method.integration
-
-    @property
     def time(self) -> float:
         """Simulated time reached, s."""
         return self.step_count * self.dt

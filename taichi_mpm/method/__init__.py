@@ -48,11 +48,6 @@ class Method:
                  if getattr(self, name) != axis.default]
         return "+".join(parts) or INTEGRATIONS.default.label
 
-    @property
-    def scheme(self) -> Integration:
-        """The integration rule (the paper's 'scheme')."""
-        return self.integration
-
     def unsupported(self) -> str | None:
         """Why this combination cannot run (one line), or None."""
         if self.transfer.affine and not self.basis.apic_inertia:

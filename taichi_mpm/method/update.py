@@ -38,11 +38,6 @@ class Update:
         """True when the points move with v^L."""
         return self.move_with == "updated"
 
-    @property
-    def remaps(self) -> bool:
-        """True when the updated point momenta are projected back to the grid."""
-        return self.strain_from == "remapped"
-
 
 UPDATES: Axis[Update] = Axis("update")
 
