@@ -456,9 +456,8 @@ def _check_resumable(folder: Path, summary: dict, config: Config, method: Method
     """The checkpoint of ``folder`` is complete and of this configuration, the run fits in
     memory; then lock the folder (refused while another run holds it)."""
     check_resources(config, frames=summary.get("frames_requested", True), allow_many_outputs=True)
-    # a problem as data has the points its seeding gives (the estimate counts the bodies' area)
-    n_points = (estimate(config).n_points if config.setup is None
-                else len(config.setup.seed(config)["x0"]))
+    # the points the problem's seeding gives (the estimate counts a setup's bodies' area)
+    n_points = len(config.setup.seed(config)["x0"])
     read_checkpoint(folder, n_points, config_hash(config, method, precision))
     lock(folder)
 

@@ -62,6 +62,33 @@ class WallTreatment(enum.Enum):
     NONE = "none"  # the plain wall: nodes on and beyond the wall fixed, nothing folded
 
 
+# parameters that belong to a problem rather than to every run: the paper's beam reads them all
+# (its rectangle, support and initial velocity; the gravity ramp), a setup as data the gravity ramp
+# when its body force is gravity and whichever it names in ``Setup.parameters``. A run's
+# summary.json (Config.to_dict) lists the problem parameters its setup reads, and ``--set`` of
+# one it does not read is refused (with_overrides).
+PROBLEM_PARAMETERS = ("length", "height", "gravity", "ramp_time", "ramp_shape", "support",
+                      "initial_velocity_x", "initial_velocity_y")
+GRAVITY_PARAMETERS = ("gravity", "ramp_time", "ramp_shape")
+
+# the setup of a Config that names none: the paper's beam, registered by taichi_mpm.problems.beam
+# (which the package imports with the problems), so that the general Config imports nothing up
+_DEFAULT_SETUP: list = []
+
+
+def register_default_setup(setup: object) -> None:
+    """Make ``setup`` the setup of every Config that is given none (problems/beam.py)."""
+    _DEFAULT_SETUP[:] = [setup]
+
+
+def default_setup() -> object:
+    """The registered default setup (the paper's beam)."""
+    if not _DEFAULT_SETUP:
+        raise ConfigError("no default setup is registered: import taichi_mpm (its problems "
+                          "register the paper's beam)")
+    return _DEFAULT_SETUP[0]
+
+
 ENUMS = {"Plane": Plane, "Support": Support, "RampShape": RampShape, "Kinematics": Kinematics,
          "Material": Material, "WallTreatment": WallTreatment}
 
@@ -98,7 +125,9 @@ class Config:
     cell_size: float = 0.5  # m, h of the square background cells
     points_per_cell: int = 2  # per direction, at the regular sub-cell centres
     volume_update: bool = True  # V_p *= 1 + tr(deps) each step; False: V_p = M_p / rho0 throughout
-    grid_margin: float = 2.0  # m of empty grid beyond the body on every side
+    # m of empty grid beyond the body on every side; 0 = derived: the problem's margin
+    # (Setup.margin), widened to the basis's support (margin_for)
+    grid_margin: float = 0.0
     flip_fraction: float = 0.99  # - FLIP share of the 'blend' velocity transfer (1 FLIP, 0 PIC)
     wall_treatment: WallTreatment = WallTreatment.REFLECT  # walls of the wide bases (docs/walls.md)
     # manufactured problems: A of mms-axis-aligned (m), peak rotation of mms-vortex (rad);
@@ -110,12 +139,14 @@ class Config:
     dt_fraction: float = 0.25  # - of the critical step, used when dt = 0
     output_interval: float = 0.01  # s between history rows
     frame_interval: float = 0.1  # s between PNG frames (a multiple of output_interval)
-    # Bodies, boundaries, tractions, body force and reference of a problem defined as data
-    # (taichi_mpm.problems.setup.Setup); None: the rectangle [0, length] x [0, height] with
-    # ``support`` and the gravity ramp, the paper's cantilever family.
+    # The problem: bodies, boundaries, tractions, body force and reference as data
+    # (taichi_mpm.problems.setup.Setup), or the paper's beam (taichi_mpm.problems.beam.Beam, the
+    # rectangle [0, length] x [0, height] with ``support`` under the gravity ramp); not given:
+    # the paper's beam.
     setup: object = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "setup", self.setup or default_setup())
         try:
             self._validate()
         except (OverflowError, ZeroDivisionError) as exc:  # extreme values: one line, not a traceback
@@ -175,14 +206,8 @@ class Config:
             raise ConfigError(f"parameter 'dt' = {self.dt!r} is out of range: must be in "
                               f"(0, {self.critical_dt:.4g}] (the critical step h/c), or 0 for "
                               "automatic")
-        if self.setup is not None:
-            self.setup.check(self)
-        for name in (() if self.setup is not None else ("length", "height")):
-            cells = getattr(self, name) / self.cell_size
-            if abs(cells - round(cells)) > 1e-9 * max(1.0, cells):
-                raise ConfigError(f"parameter '{name}' = {getattr(self, name)!r} does not fit the "
-                                  f"grid: must be a whole multiple of cell_size = {self.cell_size!r}")
-        if self.grid_margin < self.cell_size:
+        self.setup.check(self)
+        if 0.0 < self.grid_margin < self.cell_size:
             raise ConfigError(f"parameter 'grid_margin' = {self.grid_margin!r} is out of range: "
                               f"must be >= cell_size = {self.cell_size!r} so points stay on the grid")
         ratio = self.frame_interval / self.output_interval
@@ -202,10 +227,13 @@ class Config:
         """True under finite-strain kinematics."""
         return self.kinematics is Kinematics.FINITE
 
-    @property
-    def is_cantilever(self) -> bool:
-        """True for the paper's family: the rectangle clamped on its left edge (no setup)."""
-        return self.setup is None and self.support is Support.CLAMPED_LEFT
+    def margin_for(self, margin_cells: int) -> float:
+        """The grid margin of a basis that needs ``margin_cells`` cells beyond the body, m:
+        ``grid_margin`` when given (> 0; checked against the basis by the solver builder), else
+        derived: the problem's margin (``setup.margin``), widened to ``margin_cells`` cells."""
+        if self.grid_margin > 0.0:
+            return self.grid_margin
+        return max(self.setup.margin, margin_cells * self.cell_size)
 
     @property
     def shear_modulus(self) -> float:
@@ -228,7 +256,7 @@ class Config:
     @property
     def wave_speed(self) -> float:
         """Dilatational wave speed c = sqrt(M / rho), m/s (the lightest body's, for a setup)."""
-        density = self.density if self.setup is None else self.setup.min_density(self.density)
+        density = self.setup.min_density(self.density)
         return math.sqrt(self.p_wave_modulus / density)
 
     @property
@@ -266,14 +294,19 @@ class Config:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, object]:
-        """Plain JSON/TOML-ready values of the parameters (enums as their names; the setup,
-        when there is one, under the key ``setup`` as nested tables)."""
+        """Plain JSON/TOML-ready values of the parameters (enums as their names): the general
+        ones, the problem parameters its setup reads, and a setup's tables under the key
+        ``setup`` (none for the paper's beam, which is its parameters)."""
         out: dict[str, object] = {}
+        own = self.setup.own_parameters()
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name == "setup":
-                if value is not None:
-                    out["setup"] = value.to_dict()
+                tables = value.to_dict()
+                if tables:
+                    out["setup"] = tables
+                continue
+            if f.name in PROBLEM_PARAMETERS and f.name not in own:
                 continue
             out[f.name] = value.value if isinstance(value, enum.Enum) else value
         return out
@@ -343,7 +376,8 @@ PARAMETER_HELP: dict[str, str] = {
     "cell_size": "background cell size h [m]",
     "points_per_cell": "material points per cell per direction [-]",
     "volume_update": "update point volumes with the strain (true) or keep V_p = M_p / rho0 (false)",
-    "grid_margin": "empty grid beyond the body on every side [m]",
+    "grid_margin": "empty grid beyond the body on every side [m]; 0 = derived: the problem's "
+                   "margin, widened to the basis's support",
     "flip_fraction": "FLIP share of the 'blend' transfer [-], in [0, 1] (1 FLIP, 0 PIC)",
     "wall_treatment": "walls of the wide bases: reflect (fold per velocity component) | "
                       "boundary-spline (Steffen et al. 2008, bspline2/3) | none (plain wall)",
@@ -432,6 +466,13 @@ def with_overrides(base: Config, overrides: dict[str, object]) -> Config:
     Asking for ``material = elastic`` without a ``yield_stress`` also clears the base's yield
     stress (a finite one would otherwise make the material von Mises again)."""
     changes = {name: coerce(name, value) for name, value in overrides.items()}
+    own = base.setup.own_parameters()
+    for name in changes:
+        if name in PROBLEM_PARAMETERS and name not in own:
+            mine = ", ".join(p for p in PROBLEM_PARAMETERS if p in own) or "none"
+            raise ConfigError(f"parameter '{name}' does not apply to this problem: of the "
+                              f"problem parameters it reads only {mine} (a setup as data names "
+                              "its own in setup.parameters)")
     if changes.get("material") is Material.ELASTIC and "yield_stress" not in changes:
         changes["yield_stress"] = math.inf
     return base.replace(**changes)

@@ -21,7 +21,7 @@ RECT = {"shape": "rectangle", "lo": [0, 0], "hi": [2, 1]}
 def _held_ldc(cell_size: float, **changes):
     """The cantilever with the material clamp beside its grid clamp (docs/clamp.md)."""
     c = get_scenario(LDC).config
-    c = c.replace(cell_size=cell_size, grid_margin=max(c.grid_margin, 3 * cell_size), **changes)
+    c = c.replace(cell_size=cell_size, grid_margin=max(c.margin_for(1), 3 * cell_size), **changes)
     return c.replace(setup=dataclasses.replace(
         c.setup, boundaries=(Fix("xy", xmax=0.0), Hold("xy", xmax=0.0))))
 

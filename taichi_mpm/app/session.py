@@ -35,7 +35,6 @@ from ..measures.problems import reference_measures
 from ..method import Method, differing_axes
 from ..problems.registry import build_solver
 from ..progress import Progress
-from ..references.cantilever import Cantilever
 from .folders import claim, mark_subfolder
 from .guard import signal_name
 from .live import LiveWindow
@@ -206,7 +205,7 @@ def case_steps(config: Config, method: Method, scenario: str, folder: Path,
                                             summary["config_hash"]))
 
     measures = None  # the exact solution's measures of a problem that has one
-    if config.setup is not None and config.setup.reference:
+    if config.setup.reference:
         measures = reference_measures(config, solver.dt, method)
         if resume:  # the outputs before the checkpoint are not kept as snapshots
             log.warning("measures of the exact solution cover the resumed part of the run only")
@@ -301,15 +300,15 @@ def case_steps(config: Config, method: Method, scenario: str, folder: Path,
         "frames": n_frames,
         "resumed": resume,
     })
-    if config.setup is None or config.setup.probe is not None:  # a probe: the beam's tip
+    if config.setup.has_probe:  # the beam's tip, or a setup's probe point
         summary["tip_deflection"] = totals.probe
     if "wrong_signed_shear" in diagnostics:  # the paper's cantilevers only
         summary["wrong_signed_shear"] = diagnostics["wrong_signed_shear"]
     if measures is not None:
         summary["reference_solution"] = config.setup.reference
         summary["measures"] = measures.result()
-    if config.is_cantilever:
-        beam = Cantilever.from_config(config)
+    beam = config.setup.beam_model(config)  # the beam theory of a clamped beam, else None
+    if beam is not None:
         summary["reference"] = {
             "tip_deflection_static_timoshenko": beam.tip_deflection_timoshenko(),
             "tip_deflection_dynamic_timoshenko": float(beam.tip_deflection_dynamic(records[-1].t)[0]),
@@ -357,9 +356,10 @@ def warm_references(config: Config, progress: bool = False) -> float:
     large-deflection cantilever (drawn as a progress bar; cached on disk like the others,
     :mod:`taichi_mpm.references.cache`). Returns the seconds it took."""
     start = time.perf_counter()
-    if config.is_cantilever:
-        Cantilever.from_config(config).frequencies()
-    if config.setup is not None and config.setup.reference == "large-deflection-cantilever":
+    beam = config.setup.beam_model(config)
+    if beam is not None:
+        beam.frequencies()
+    if config.setup.reference == "large-deflection-cantilever":
         reference(config, progress=progress)
     return time.perf_counter() - start
 
@@ -512,18 +512,13 @@ def draw_comparison(config: Config, methods: list[Method], results: dict[str, Ru
     histories = {k: read_history(r.folder / "history.csv") for k, r in results.items()}
     energy_figure(histories, folder / "energy.png", titled, notes=notes)
     reference = static = None
-    if config.is_cantilever and not config.is_plastic:
-        beam = Cantilever.from_config(config)
+    beam = config.setup.beam_model(config)
+    if beam is not None and not config.is_plastic:
         t = np.linspace(0.0, max(h["t"][-1] for h in histories.values()), 400)
         reference = (t, beam.tip_deflection_dynamic(t))
         static = beam.tip_deflection_timoshenko()
-    if config.setup is None or config.setup.probe is not None:  # a problem with a probe
-        if config.setup is None:
-            quantity, what = "tip deflection (m)", "vertical deflection of the free end at mid-height"
-        else:
-            px, py = config.setup.probe
-            quantity = f"u_y of the probe point (m)"
-            what = f"vertical displacement of the point nearest ({px:g}, {py:g}) m"
+    if config.setup.has_probe:  # a problem with a probe
+        quantity, what = config.setup.probe_text()
         tip_figure(histories, folder / "tip.png", titled, reference, static, notes=notes,
                    quantity=quantity, what=what)
     text = markdown_report(results, scenario, diagnostics=True)

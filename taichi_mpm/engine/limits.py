@@ -54,18 +54,13 @@ class Estimate:
     memory_bytes: int
 
 
-def estimate(config: Config, frames: bool = True) -> Estimate:
-    """The points, nodes, steps, outputs, frames and memory of a run of ``config``."""
+def estimate(config: Config, frames: bool = True, margin_cells: int = 1) -> Estimate:
+    """The points, nodes, steps, outputs, frames and memory of a run of ``config`` (with a basis
+    that needs ``margin_cells`` cells of grid margin)."""
     h = config.cell_size
-    margin = math.ceil(config.grid_margin / h - 1e-9)
-    if config.setup is None:
-        cells_x, cells_y = round(config.length / h), round(config.height / h)
-        n_points = cells_x * cells_y * config.points_per_cell ** 2
-    else:  # the bodies' area in cells, before any point is seeded
-        lo, hi = config.setup.bounds()
-        cells_x, cells_y = (math.ceil(float(v) / h - 1e-9) for v in hi - lo)
-        area = sum(abs(b.shape.area) for b in config.setup.bodies)
-        n_points = max(1, math.ceil(area / h ** 2 * config.points_per_cell ** 2))
+    margin = math.ceil(config.margin_for(margin_cells) / h - 1e-9)
+    # the setup's cells and points before any point is seeded (a setup as data: its bodies' area)
+    cells_x, cells_y, n_points = config.setup.footprint(config)
     n_nodes = (cells_x + 2 * margin + 1) * (cells_y + 2 * margin + 1)
     dt = config.time_step
     steps = max(1, math.ceil(config.t_end / dt - 1e-9))
@@ -154,19 +149,18 @@ def check_seeding(config: Config) -> None:
     check the seeding makes (a body that holds no point, a traction edge with no point next to
     it, bodies that overlap at a point, a non-finite initial velocity) fails before the output
     folder is claimed, in one line."""
-    if config.setup is not None:
-        try:
-            config.setup.seed(config)
-        except (OverflowError, ZeroDivisionError, MemoryError) as exc:
-            raise ResourceError(_arithmetic_text(config, exc)) from None
+    try:  # every setup seeds with numpy alone (the beam's is the paper's lattice)
+        config.setup.seed(config)
+    except (OverflowError, ZeroDivisionError, MemoryError) as exc:
+        raise ResourceError(_arithmetic_text(config, exc)) from None
 
 
-def check_memory(config: Config) -> Estimate:
+def check_memory(config: Config, margin_cells: int = 1) -> Estimate:
     """ResourceError when the points and grid of ``config`` (no frames) exceed the available
     memory: the check :func:`taichi_mpm.problems.registry.build_solver` makes before it
     allocates anything, so that every path (CLI, API, sweeps, studies) is bounded."""
     try:
-        est = estimate(config, frames=False)
+        est = estimate(config, frames=False, margin_cells=margin_cells)
     except (OverflowError, ZeroDivisionError) as exc:
         raise ResourceError(_arithmetic_text(config, exc)) from None
     available = available_memory()

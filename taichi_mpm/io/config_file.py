@@ -190,11 +190,11 @@ def case_text(scenario: str, config: Config, method=None) -> str:
              f"method = {_toml_value(method.label)}  # {axes}; run's --method, --basis, ... "
              "override it", "", "[parameters]"]
     values = config.to_dict()
-    setup = values.pop("setup", None)
+    tables = values.pop("setup", {})  # none for the paper's beam (its parameters are the problem)
     for name, value in values.items():
         lines.append(f"{name} = {_toml_value(value)}  # {PARAMETER_HELP[name]}")
-    if setup is not None:
-        lines += setup_text(setup)
+    if tables:
+        lines += setup_text(tables)
     else:
         lines += ["", "# geometry: the rectangle [0, length] x [0, height] with 'support', under the",
                   "# gravity ramp (a [setup] table would define bodies, boundaries and loads as data)"]

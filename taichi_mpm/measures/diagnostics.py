@@ -5,7 +5,6 @@ import numpy as np
 
 from ..engine.state import Snapshot
 from ..engine.stress import STRESS_COMPONENTS, mises, stress_field
-from ..references.cantilever import Cantilever
 from ..references.fem import PlaneModel
 
 
@@ -97,14 +96,15 @@ def run_diagnostics(config, snapshot: Snapshot, tip_deflection: float) -> dict[s
     the mid-span stress profiles against beam theory scaled by the reference's
     ratio of current to static deflection (exact quasi-statically; for a
     dynamic run it assumes the first mode dominates). For a plastic run: the
-    plastic zone and the root. For the paper's cantilevers (clamped rectangle, no
-    setup): wrong-signed shear. Always: within-cell scatter.
+    plastic zone and the root. For a problem with a beam-theory model (the paper's clamped
+    beam, ``setup.beam_model``): wrong-signed shear. Always: within-cell scatter.
     """
     out: dict[str, object] = {}
-    if config.is_cantilever:  # a beam loaded downwards: sigma_xy > 0 is the wrong sign
+    beam = config.setup.beam_model(config)  # None: no beam theory for this problem
+    if beam is not None:  # a beam loaded downwards: sigma_xy > 0 is the wrong sign
         out["wrong_signed_shear"] = wrong_signed_shear(snapshot)
     out["within_cell_scatter"] = within_cell_scatter(snapshot, config.cell_size)
-    if config.is_cantilever and config.gravity != 0.0:
+    if beam is not None and config.gravity != 0.0:
         if config.is_plastic:
             out["plastic_zone"] = plastic_zone(snapshot, config.yield_stress, config.cell_size,
                                                config.height)
@@ -118,6 +118,6 @@ def run_diagnostics(config, snapshot: Snapshot, tip_deflection: float) -> dict[s
                 out["tip_error_note"] = "reference deflection is 0 (t = 0): no relative errors"
             else:
                 out["tip_error"] = tip_deflection / ref - 1.0
-                out.update(profile_errors(snapshot, Cantilever.from_config(config),
+                out.update(profile_errors(snapshot, beam,
                                           config.cell_size, factor=ref / static))
     return out

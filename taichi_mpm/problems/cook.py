@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ..config import Config, Plane, Support
+from ..config import Config, Plane
 from ..references.cook_fe import CookFE
 from .expression import Expression
 from .problem import Scenario
@@ -85,14 +85,12 @@ def cook_config(plane: str = "stress", poisson_ratio: float | None = None,
                              Expression("0.0", "body_force.y")),
         traction_ramp=Expression(f"0.5 * (1 - cos({math.pi / ramp:.9g} * min(t, {ramp:.9g})))",
                                  "setup.traction_ramp"),
-        reference="cooks-membrane", probe=CORNER_C)
+        reference="cooks-membrane", probe=CORNER_C, margin=3 * cell_size)
     t_end = END_PERIODS * period
     output = t_end / 150
-    return Config(length=48.0, height=60.0, density=DENSITY, youngs_modulus=E, poisson_ratio=nu,
-                  plane=Plane.STRESS if plane == "stress" else Plane.STRAIN, gravity=0.0,
-                  ramp_time=0.0, support=Support.FREE, damping=2.0 * omega,
-                  cell_size=cell_size, points_per_cell=points_per_cell,
-                  grid_margin=3 * cell_size, t_end=t_end, output_interval=output,
+    return Config(density=DENSITY, youngs_modulus=E, poisson_ratio=nu,
+                  plane=Plane.STRESS if plane == "stress" else Plane.STRAIN, damping=2.0 * omega,
+                  cell_size=cell_size, points_per_cell=points_per_cell, t_end=t_end, output_interval=output,
                   frame_interval=output * 50, setup=setup)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from ..config import Config, Support
+from ..config import Config
 from .expression import Expression
 from .problem import Scenario
 from .setup import Body, BodyForce, Fix, Setup, Shape
@@ -27,15 +27,15 @@ def _disk(sign: float, name: str) -> Body:
 
 
 DISKS = Config(
-    density=1000.0, youngs_modulus=1000.0, poisson_ratio=0.3, gravity=0.0, ramp_time=0.0,
-    support=Support.FREE, cell_size=0.05, grid_margin=0.15, t_end=3.0, output_interval=0.01,
-    frame_interval=0.25,
+    density=1000.0, youngs_modulus=1000.0, poisson_ratio=0.3, cell_size=0.05, t_end=3.0,
+    output_interval=0.01, frame_interval=0.25,
     setup=Setup(bodies=(_disk(1.0, "lower-left"), _disk(-1.0, "upper-right")),
                 boundaries=(Fix("x", xmax=-1.0), Fix("x", xmin=1.0), Fix("y", ymax=-1.0),
                             Fix("y", ymin=1.0)),
                 body_force=BodyForce("expression", Expression("0.0", "body_force.x"),
                                      Expression("0.0", "body_force.y")),
-                reference="colliding-disks", domain=(-1.0, 1.0, -1.0, 1.0)))
+                reference="colliding-disks", domain=(-1.0, 1.0, -1.0, 1.0),
+                margin=0.15))
 
 
 def scenarios() -> list:

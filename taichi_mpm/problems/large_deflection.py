@@ -11,7 +11,7 @@ y in [-3.5, 1.05]) with ``domain`` and three cells of margin at h = 0.25 m.
 """
 from __future__ import annotations
 
-from ..config import Config, Kinematics, Material, Plane, Support
+from ..config import Config, Kinematics, Material, Plane
 from .setup import Body, BodyForce, Fix, Setup, Shape
 from .problem import Scenario
 
@@ -21,11 +21,11 @@ LENGTH, HEIGHT = 4.0, 1.0
 LARGE_DEFLECTION_CANTILEVER = Config(
     length=LENGTH, height=HEIGHT, density=1050.0, youngs_modulus=1.0e6, poisson_ratio=0.3,
     material=Material.NEO_HOOKEAN, kinematics=Kinematics.FINITE, plane=Plane.STRAIN,
-    gravity=10.0, ramp_time=0.0, support=Support.FREE, cell_size=0.25, points_per_cell=2,
-    grid_margin=0.75, t_end=3.0, output_interval=0.01, frame_interval=0.1,
+    gravity=10.0, ramp_time=0.0, cell_size=0.25, points_per_cell=2, t_end=3.0, output_interval=0.01, frame_interval=0.1,
     setup=Setup(bodies=(Body(Shape("rectangle", lo=(0.0, 0.0), hi=(LENGTH, HEIGHT))),),
                 boundaries=(Fix("xy", xmax=0.0),), body_force=BodyForce("gravity"),
-                reference=NAME, probe=(LENGTH, 0.5 * HEIGHT), domain=(0.0, 4.5, -4.5, 1.0)))
+                reference=NAME, probe=(LENGTH, 0.5 * HEIGHT), domain=(0.0, 4.5, -4.5, 1.0),
+                parameters=("length", "height"), margin=0.75))
 
 
 def scenario():

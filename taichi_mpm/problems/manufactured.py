@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from ..config import Config, ConfigError, Kinematics, Material, Support
+from ..config import Config, ConfigError, Kinematics, Material
 from ..references.mms import AxisAlignedMMS, GeneralizedVortexMMS
 from .problem import Scenario
 from .setup import BODY_FORCES, Body, BodyForce, Fix, Setup, Shape, VELOCITY_FIELDS
@@ -53,29 +53,29 @@ def _register(name: str) -> None:
 for _name in MANUFACTURED:
     _register(_name)
 
-_FINITE = dict(material=Material.NEO_HOOKEAN, kinematics=Kinematics.FINITE, gravity=0.0,
-               ramp_time=0.0, support=Support.FREE, poisson_ratio=0.3)
+_FINITE = dict(material=Material.NEO_HOOKEAN, kinematics=Kinematics.FINITE, poisson_ratio=0.3)
 
 # unit square, rollers on the four walls (u_n = 0 there), one period 2 / c = 0.02 s
 AXIS_ALIGNED = Config(
-    density=1.0, youngs_modulus=1.0e4, cell_size=1.0 / 16, grid_margin=0.25, t_end=0.02,
+    density=1.0, youngs_modulus=1.0e4, cell_size=1.0 / 16, t_end=0.02,
     output_interval=0.0005, frame_interval=0.005, **_FINITE,
     setup=Setup(bodies=(Body(Shape("rectangle", lo=(0.0, 0.0), hi=(1.0, 1.0)),
                              velocity="mms-axis-aligned"),),
                 boundaries=(Fix("x", xmax=0.0), Fix("x", xmin=1.0), Fix("y", ymax=0.0),
                             Fix("y", ymin=1.0)),
-                body_force=BodyForce("mms-axis-aligned"), reference="mms-axis-aligned"))
+                body_force=BodyForce("mms-axis-aligned"), reference="mms-axis-aligned", margin=0.25))
 # annulus 0.75 <= R <= 1.25, traction-free (the rotation and its gradient vanish at both radii),
 # half a period (the peak rotation at t = 0.5 s), c = 1 m/s. Seeded by covered area: the body
 # force does not vanish at the free surfaces (b_t = -(mu/rho0) R alpha_RR there), so the O(h)
 # area error of centre seeding along the curved surfaces was a first-order floor on every
 # method (docs/mms-vortex.md)
 VORTEX = Config(
-    density=1000.0, youngs_modulus=1000.0, cell_size=1.0 / 16, grid_margin=0.25, t_end=1.0,
+    density=1000.0, youngs_modulus=1000.0, cell_size=1.0 / 16, t_end=1.0,
     output_interval=0.02, frame_interval=0.1, **_FINITE,
     setup=Setup(bodies=(Body(Shape("annulus", centre=(0.0, 0.0), inner=0.75, radius=1.25),
                              velocity="mms-vortex"),),
-                body_force=BodyForce("mms-vortex"), reference="mms-vortex", seeding="area"))
+                body_force=BodyForce("mms-vortex"), reference="mms-vortex", seeding="area",
+                margin=0.25))
 
 
 def _scenarios() -> list:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 from ..config import Config, ConfigError, Material, coerce
+from .beam import BEAM
 from .setup import setup_from_dict
 
 
@@ -30,9 +31,6 @@ def config_from_dict(data: object, base: Config | None = None) -> Config:
     changes: dict[str, object] = {name: coerce(name, value) for name, value in scalars.items()}
     if changes.get("material") is Material.ELASTIC and "yield_stress" not in changes:
         changes["yield_stress"] = math.inf
-    if "setup" in data:
-        setup = data["setup"]
-        if setup is not None:
-            setup = setup_from_dict(setup)
-        changes["setup"] = setup
+    if "setup" in data:  # tables of a setup as data; empty or null: the paper's beam
+        changes["setup"] = setup_from_dict(data["setup"]) if data["setup"] else BEAM
     return base.replace(**changes)

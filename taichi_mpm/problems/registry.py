@@ -1,12 +1,11 @@
-"""Named problems: each is a :class:`~taichi_mpm.config.Config` (parameters, plus for problems
-defined as data a :class:`~taichi_mpm.problems.setup.Setup`); one builder turns any config and
-method into a ready :class:`~taichi_mpm.engine.solver.Solver`.
-
-Without a setup (the paper's cantilever family) the body is the rectangle [0, length] x
-[0, height], seeded with ``points_per_cell`` x ``points_per_cell`` points per cell at the regular
-sub-cell centres (the quarter points for 2 x 2, as in the paper), under the gravity ramp, with
-``support``. The grid extends ``grid_margin`` beyond the bodies on every side. The registry is
-the one list that the CLI, the demos and the tests use.
+"""Named problems: each is a :class:`~taichi_mpm.config.Config` whose ``setup`` is the problem
+(a :class:`~taichi_mpm.problems.setup.Setup` as data, or the paper's beam,
+:class:`~taichi_mpm.problems.beam.Beam`); one builder turns any config and method into a ready
+:class:`~taichi_mpm.engine.solver.Solver`, asking the setup for its grid, points, fixed dofs,
+body force and clamps whatever kind it is. The grid extends the grid margin
+(``Config.margin_for``: ``grid_margin`` when given, else the problem's margin widened to the
+basis's support) beyond the bodies on every side. The registry is the one list that the CLI, the
+demos and the tests use.
 """
 from __future__ import annotations
 
@@ -21,6 +20,7 @@ from ..engine.state import GridSpec, State
 from ..method import Method
 from ..method.integration import Integration
 from . import cook, disks, large_deflection, manufactured  # manufactured also registers the fields of its problems
+from .beam import BEAM, Beam, free_dofs, grid_spec, seed_points, tip_weights  # noqa: F401 (the beam's arrays, re-exported)
 from .expression import Expression
 from .loads import FormulaLoad, FormulaRamp, GravityRamp
 from .problem import Scenario
@@ -42,28 +42,26 @@ PAPER_READING = dict(ramp_shape=RampShape.COSINE, volume_update=False, dt=1.0e-4
 # E = 100 Pa, rho = 1 kg/m^3, nu = 0, v0 = 0.1 m/s in the first mode; c = 10 m/s, w1 = pi c / 2L,
 # period 4 L / c = 10 s; three periods. One cell of height; fixed (a wall) at x = 0.
 BAR_LENGTH, BAR_V0 = 25.0, 0.1
-BAR = Config(length=BAR_LENGTH, height=1.0, density=1.0, youngs_modulus=100.0, poisson_ratio=0.0,
-             gravity=0.0, ramp_time=0.0, cell_size=1.0, grid_margin=3.0, t_end=30.0,
-             output_interval=0.1, frame_interval=2.0, support=Support.FREE,
+BAR = Config(density=1.0, youngs_modulus=100.0, poisson_ratio=0.0, cell_size=1.0, t_end=30.0,
+             output_interval=0.1, frame_interval=2.0,
              setup=Setup(bodies=(Body(Shape("rectangle", lo=(0.0, 0.0), hi=(BAR_LENGTH, 1.0)),
                                       velocity=(Expression(f"{BAR_V0} * sin(pi * x / {2 * BAR_LENGTH})",
                                                            "velocity[0]"),
                                                 Expression("0.0", "velocity[1]"))),),
                          boundaries=(Fix("xy", xmax=0.0),), body_force=BodyForce("expression",
                          Expression("0.0", "body_force.x"), Expression("0.0", "body_force.y")),
-                         reference="vibrating-bar"))
+                         reference="vibrating-bar", margin=3.0))
 # One material point in one linear cell, fixed at x = 0 (closed-form trajectory)
-ONE_POINT_BAR = Config(length=1.0, height=1.0, density=1.0, youngs_modulus=100.0, poisson_ratio=0.0,
-                       gravity=0.0, ramp_time=0.0, cell_size=1.0, points_per_cell=1,
-                       grid_margin=3.0, t_end=2.0, output_interval=0.01, frame_interval=0.5,
-                       volume_update=False, support=Support.FREE,
+ONE_POINT_BAR = Config(density=1.0, youngs_modulus=100.0, poisson_ratio=0.0, cell_size=1.0,
+                       points_per_cell=1, t_end=2.0, output_interval=0.01, frame_interval=0.5,
+                       volume_update=False,
                        setup=Setup(bodies=(Body(Shape("rectangle", lo=(0.0, 0.0), hi=(1.0, 1.0)),
                                                 velocity=(Expression("0.1", "velocity[0]"),
                                                           Expression("0.0", "velocity[1]"))),),
                                    boundaries=(Fix("xy", xmax=0.0),),
                                    body_force=BodyForce("expression", Expression("0.0", "body_force.x"),
                                                         Expression("0.0", "body_force.y")),
-                                   reference="one-point-bar"))
+                                   reference="one-point-bar", margin=3.0))
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("cantilever-elastic",
@@ -113,65 +111,6 @@ def get_scenario(name: str) -> Scenario:
     return SCENARIOS[name]
 
 
-def grid_spec(config: Config) -> GridSpec:
-    """Background grid covering the body plus ``grid_margin`` on every side; a clamped left
-    edge is a wall at x = 0 (node index ``margin_cells``)."""
-    h = config.cell_size
-    margin_cells = math.ceil(config.grid_margin / h - 1e-9)
-    cells_x = round(config.length / h) + 2 * margin_cells
-    cells_y = round(config.height / h) + 2 * margin_cells
-    walls = ((margin_cells if config.support is Support.CLAMPED_LEFT else None, None), (None, None))
-    return GridSpec(origin=(-margin_cells * h, -margin_cells * h), cell_size=h,
-                    shape=(cells_x + 1, cells_y + 1), walls=walls)
-
-
-def seed_points(config: Config) -> dict[str, np.ndarray]:
-    """Initial point arrays: x0, x, v, mass, volume, probe_weight (the tip deflection)."""
-    h = config.cell_size
-    n = config.points_per_cell
-    cx, cy = round(config.length / h), round(config.height / h)
-    sub = (np.arange(n) + 0.5) / n
-    # cell-major order (cell x, cell y, then the points inside the cell): neighbours in
-    # memory are neighbours in space, which the gather kernels' cell binning relies on
-    ci, cj, si, sj = np.meshgrid(np.arange(cx), np.arange(cy), sub, sub, indexing="ij")
-    x0 = np.stack([(ci + si).ravel(), (cj + sj).ravel()], axis=1) * h
-    volume = np.full(len(x0), (h / n) ** 2)
-    v = np.tile([config.initial_velocity_x, config.initial_velocity_y], (len(x0), 1))
-    return {"x0": x0, "x": x0.copy(), "v": v.astype(float), "mass": config.density * volume,
-            "volume": volume, "probe_weight": tip_weights(x0, config)}
-
-
-def tip_weights(x0: np.ndarray, config: Config) -> np.ndarray:
-    """Weights w_p with tip deflection = sum_p w_p (y_p - y0_p).
-
-    The points of the last cell column (the last two for one point per cell)
-    lying within h/2 of mid-height are fitted by a straight line u_y(x0) in
-    least squares, and the line is evaluated at the free end x = length. The
-    bending moment vanishes at the free end, so the straight-line extrapolation
-    over a cell is accurate to second order.
-    """
-    h = config.cell_size
-    reach = h * max(1.0, 2.0 / config.points_per_cell)
-    tol = 1e-9 * h
-    sel = (x0[:, 0] >= config.length - reach - tol) & \
-          (np.abs(x0[:, 1] - 0.5 * config.height) <= 0.5 * h + tol)
-    xs = x0[sel, 0]
-    w = np.zeros(len(x0))
-    dx = xs - xs.mean()
-    sxx = float(np.sum(dx ** 2))
-    w[sel] = 1.0 / len(xs) + ((config.length - xs.mean()) * dx / sxx if sxx > 0 else 0.0)
-    return w
-
-
-def free_dofs(config: Config, grid: GridSpec) -> np.ndarray:
-    """(nx, ny, 2) array, 1 where a nodal dof is free and 0 where it is fixed."""
-    free = np.ones(grid.shape + (2,))
-    if config.support is Support.CLAMPED_LEFT:
-        xs = grid.origin[0] + grid.cell_size * np.arange(grid.shape[0])
-        free[xs <= 1e-9 * grid.cell_size, :, :] = 0.0
-    return free
-
-
 def check_method(config: Config, method: Method) -> None:
     """One-line :class:`ConfigError` when ``config`` cannot carry ``method`` (or the method
     is not a supported combination)."""
@@ -189,7 +128,7 @@ def check_method(config: Config, method: Method) -> None:
                           f"'{config.kinematics.value}'): its particle domains follow F, which "
                           "small kinematics does not carry; use basis 'gimp'")
     need = method.basis.margin_cells * config.cell_size
-    if config.grid_margin < need - 1e-12 * need:
+    if 0.0 < config.grid_margin < need - 1e-12 * need:  # a given margin (0: derived, never short)
         raise ConfigError(f"parameter 'grid_margin' = {config.grid_margin!r} is out of range for "
                           f"basis '{method.basis.label}': must be >= {method.basis.margin_cells} "
                           f"cells = {need!r} m so every point's stencil stays on the grid")
@@ -203,7 +142,7 @@ def check_total_lagrangian(config: Config, method: Method) -> None:
     if not config.is_finite_strain:
         raise ConfigError(f"update '{label}' needs kinematics = 'finite' (got "
                           f"'{config.kinematics.value}'): it carries F and the first Piola stress")
-    bodies = 1 if config.setup is None else len(config.setup.bodies)
+    bodies = config.setup.body_count
     if bodies > 1:
         raise ConfigError(f"update '{label}' cannot run a problem with {bodies} bodies: its shape "
                           "functions stay on the reference configuration, so bodies that meet "
@@ -225,23 +164,15 @@ def build_solver(config: Config, method: Method | Integration | None = None, pat
         method = Method(integration=method)
     check_method(config, method)
 
-    check_memory(config)  # before anything is allocated, on every path that builds a solver
+    margin_cells = method.basis.margin_cells
+    check_memory(config, margin_cells)  # before anything is allocated, on every path that builds a solver
     setup = config.setup
-    ramp = None
-    holds = ()
-    if setup is None:
-        grid = grid_spec(config)
-        points = seed_points(config)
-        free = free_dofs(config, grid)
-        load = GravityRamp(config.gravity, config.ramp_time, config.ramp_shape is RampShape.COSINE)
-    else:
-        grid = setup.grid(config)
-        points = setup.seed(config)
-        free = setup.free_dofs(config, grid)
-        load = body_force(config)
-        if setup.tractions:
-            ramp = FormulaRamp(setup.traction_ramp)
-        holds = setup.holds(config, points["x0"])
+    grid = setup.grid(config, margin_cells)
+    points = setup.seed(config)
+    free = setup.free_dofs(config, grid)
+    load = body_force(config)
+    ramp = FormulaRamp(setup.traction_ramp) if setup.tractions else None
+    holds = setup.holds(config, points["x0"])
     state = State(len(points["x0"]), grid)
     # the solver declares its fields before state.load launches the first kernel, so the model
     # and its solver share one SNode tree (see State)
@@ -252,7 +183,8 @@ def build_solver(config: Config, method: Method | Integration | None = None, pat
 
 
 def body_force(config: Config):
-    """The load object (``@ti.func value(X, x, t)``) of a setup's body force."""
+    """The load object (``@ti.func value(X, x, t)``) of a setup's body force (the gravity ramp of
+    the parameters for the paper's beam)."""
     bf = config.setup.body_force
     if bf.kind == "gravity":
         return GravityRamp.from_config(config)

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import ConfigError, suggest
+from ..config import GRAVITY_PARAMETERS, PROBLEM_PARAMETERS, ConfigError, suggest
 from ..engine.state import GridSpec
 from .cut_cells import covered_points
 from .expression import Expression, NumpyMath, as_expression
@@ -315,6 +315,44 @@ class Setup:
     # "area": every covered sub-cell square, its point at the covered part's centroid with the
     # covered area as volume (rectangles, disks, annuli; docs/mms-vortex.md)
     seeding: str = "centre"
+    # the problem parameters of the Config this problem reads besides the gravity ramp (which a
+    # gravity body force reads), e.g. ("length", "height") of a beam whose reference model is
+    # built from them; they are written to summary.json and may be --set
+    parameters: tuple[str, ...] = ()
+    margin: float = 2.0  # m, the problem's grid margin (the derived grid margin's floor)
+
+    # ----- the problem's parameters -----
+    def own_parameters(self) -> frozenset:
+        """The problem parameters this problem reads (written to summary.json)."""
+        gravity = GRAVITY_PARAMETERS if self.body_force.kind == "gravity" else ()
+        return frozenset(self.parameters) | frozenset(gravity)
+
+    @property
+    def body_count(self) -> int:
+        return len(self.bodies)
+
+    @property
+    def has_probe(self) -> bool:
+        return self.probe is not None
+
+    def probe_text(self) -> tuple[str, str]:
+        """(axis label, description) of the probe in the tip figure."""
+        px, py = self.probe
+        return ("u_y of the probe point (m)",
+                f"vertical displacement of the point nearest ({px:g}, {py:g}) m")
+
+    def beam_model(self, config) -> None:
+        """No beam-theory model (a problem as data is judged by its ``reference``)."""
+        return None
+
+    def footprint(self, config) -> tuple[int, int, int]:
+        """(cells in x, cells in y, points) of the bodies' box and area, before seeding
+        (engine.limits)."""
+        h = config.cell_size
+        lo, hi = self.bounds()
+        cells_x, cells_y = (math.ceil(float(v) / h - 1e-9) for v in hi - lo)
+        area = sum(abs(b.shape.area) for b in self.bodies)
+        return cells_x, cells_y, max(1, math.ceil(area / h ** 2 * config.points_per_cell ** 2))
 
     # ----- checks -----
     def min_density(self, default: float) -> float:
@@ -350,6 +388,15 @@ class Setup:
             self._check_traction(k, tr, config)
         self._check_body_force(config)
         self._check_velocities()
+        for name in self.parameters:
+            if name not in PROBLEM_PARAMETERS:
+                raise ConfigError(f"setup.parameters: {name!r} is not a problem parameter"
+                                  f"{suggest(str(name), PROBLEM_PARAMETERS)}: must be among "
+                                  f"{', '.join(PROBLEM_PARAMETERS)}")
+        if not (isinstance(self.margin, (int, float)) and math.isfinite(self.margin)
+                and self.margin >= 0):
+            raise ConfigError(f"setup.margin = {self.margin!r} is out of range: must be finite "
+                              "and >= 0")
         if self.reference and self.reference not in REFERENCES:
             raise ConfigError(f"setup.reference = {self.reference!r} is not known"
                               f"{suggest(self.reference, REFERENCES)}: must be one of "
@@ -484,20 +531,21 @@ class Setup:
         return BODY_FORCES[kind](config).body_force(X, t)
 
     # ----- the model's arrays -----
-    def grid_box(self, config) -> tuple[tuple[int, int], tuple[int, int]]:
+    def grid_box(self, config, margin_cells: int = 1) -> tuple[tuple[int, int], tuple[int, int]]:
         """Node index range (lo, hi) per axis, in cells from x = 0: the bodies' box snapped out
-        to whole cells plus ``grid_margin``."""
+        to whole cells plus the grid margin (``config.margin_for(margin_cells)``)."""
         h = config.cell_size
-        margin = math.ceil(config.grid_margin / h - 1e-9)
+        margin = math.ceil(config.margin_for(margin_cells) / h - 1e-9)
         lo, hi = self.bounds()
         first = np.floor(lo / h + 1e-9).astype(int) - margin
         last = np.ceil(hi / h - 1e-9).astype(int) + margin
         return (int(first[0]), int(first[1])), (int(last[0]), int(last[1]))
 
-    def grid(self, config):
-        """The :class:`~taichi_mpm.engine.state.GridSpec` of this setup."""
+    def grid(self, config, margin_cells: int = 1):
+        """The :class:`~taichi_mpm.engine.state.GridSpec` of this setup, for a basis that needs
+        ``margin_cells`` cells of margin."""
         h = config.cell_size
-        (fx, fy), (lx, ly) = self.grid_box(config)
+        (fx, fy), (lx, ly) = self.grid_box(config, margin_cells)
         xs = h * np.arange(fx, lx + 1)
         ys = h * np.arange(fy, ly + 1)
         walls = [[None, None], [None, None]]
@@ -679,11 +727,15 @@ class Setup:
             out["domain"] = list(self.domain)
         if self.seeding != "centre":
             out["seeding"] = self.seeding
+        if self.parameters:
+            out["parameters"] = list(self.parameters)
+        if self.margin != 2.0:
+            out["margin"] = self.margin
         return out
 
 
 SETUP_KEYS = ("bodies", "boundaries", "tractions", "traction_ramp", "body_force", "reference",
-              "probe", "domain", "seeding")
+              "probe", "domain", "seeding", "parameters", "margin")
 # how points are placed in the sub-cell squares (Setup.seeding) and the shapes "area" can cut
 SEEDINGS = ("centre", "area")
 AREA_SHAPES = ("rectangle", "disk", "annulus")
@@ -824,9 +876,15 @@ def setup_from_dict(data: object) -> Setup:
         domain = tuple(_number(v, f"setup.domain[{k}]") for k, v in enumerate(domain))
         if not (domain[0] < domain[1] and domain[2] < domain[3]):
             raise ConfigError(f"setup.domain = {list(domain)} is empty: must have xmin < xmax, ymin < ymax")
+    parameters = data.get("parameters", [])
+    if not (isinstance(parameters, list) and all(isinstance(p, str) for p in parameters)):
+        raise ConfigError(f"setup.parameters = {parameters!r} is not valid: must be a list of "
+                          "parameter names")
+    margin = _number(data.get("margin", 2.0), "setup.margin")
     return Setup(bodies=bodies, boundaries=boundaries, tractions=tractions,
                  body_force=_body_force(data.get("body_force", {})),
                  traction_ramp=as_expression(data.get("traction_ramp", 1.0), "setup.traction_ramp"),
                  reference=reference,
                  probe=None if probe is None else _pair(probe, "setup.probe"), domain=domain,
-                 seeding=data.get("seeding", "centre"))
+                 seeding=data.get("seeding", "centre"), parameters=tuple(parameters),
+                 margin=margin)

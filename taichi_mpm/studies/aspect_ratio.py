@@ -117,7 +117,7 @@ def case_config(ratio: float, plane: str, cell_size: float) -> tuple[Config, dic
         traction_ramp=Expression(f"t / {ramp!r}", "setup.traction_ramp"),
         body_force=BodyForce("expression", Expression("0.0", "body_force.x"),
                              Expression("0.0", "body_force.y")),
-        probe=(length, 0.5 * HEIGHT))
+        probe=(length, 0.5 * HEIGHT), parameters=("length", "height"))  # the study reads them
     out = ramp / OUTPUTS
     cfg = Config(length=length, height=HEIGHT, density=DENSITY, youngs_modulus=YOUNGS_MODULUS,
                  poisson_ratio=0.0, yield_stress=YIELD_STRESS, plane=Plane(plane), gravity=0.0,

@@ -88,7 +88,7 @@ def run_exact_case(problem: str, method_label: str, cell_size: float,
     if amplitude:
         changes["amplitude"] = float(amplitude)
     config = config.replace(cell_size=cell_size,
-                            grid_margin=max(config.grid_margin, 3 * cell_size), **changes)
+                            grid_margin=max(config.margin_for(1), 3 * cell_size), **changes)
     base, result = run_measured(config, method)
     row = {"problem": problem, "method": method.label, "cell_size": cell_size, **base}
     if problem in MMS_PROBLEMS:

@@ -63,7 +63,7 @@ def _config(cell_size: float):
     """The problem at ``cell_size`` as the study runs it: 3 x 3 points per cell from
     h = FINE_CELL_SIZE down (the problem's own 2 x 2 above)."""
     config = get_scenario(NAME).config
-    config = config.replace(cell_size=cell_size, grid_margin=max(config.grid_margin, 3 * cell_size))
+    config = config.replace(cell_size=cell_size, grid_margin=max(config.margin_for(1), 3 * cell_size))
     if cell_size <= FINE_CELL_SIZE * (1 + 1e-9):
         config = config.replace(points_per_cell=max(config.points_per_cell, FINE_POINTS_PER_CELL))
     return config
