@@ -28,7 +28,7 @@ from .app.session import (OutputExistsError, compare_methods, config_hash, diagn
 from .cases import CliError, case_method, parse_integrations, parse_methods, resolve_case
 from .config import Config, ConfigError, PARAMETER_HELP, WallTreatment
 from .engine.limits import (MAX_FRAMES, MAX_OUTPUTS, check_resources, check_seeding, check_study_cell_sizes,
-                            estimate, note)
+                            note)
 from .io.checkpoint import read_checkpoint
 from .io.comparison import PLAN_NAME, finished_summary, read_plan
 from .io.config_file import case_text
@@ -39,7 +39,7 @@ from .parallel import ParallelError, check_workers, close_client, connect
 from .problems.registry import SCENARIOS, check_method
 from .runtime import ARCHES, init_taichi
 from .startup import STARTUP_SIGNALS, _hold_startup_signal
-from .studies.catalogue import STUDIES, markdown, write_study
+from .studies.catalogue import CATALOGUE, STUDIES, markdown, write_study
 from .studies.exact import MMS_PROBLEMS
 from .sweeps import SpecError, load_spec, run_sweep
 from .sweeps.engine import SweepIOError, claim_sweep_folder
@@ -215,15 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write checkpoint.npz every T seconds of simulated time (default 0: never)")
     _add_plugin(p_res)
     _add_backend(p_res)
+    names = [s.name for s in CATALOGUE]
     p_study = sub.add_parser("study", formatter_class=fmt,
-                             help="verification study: convergence, stability, timestep, grid-crossing, "
-                                  "bases, readings, mms (manufactured solutions), bar (vibrating bar), "
-                                  "colliding-disks, cooks-membrane, aspect-ratio (shear-dominated collapse) or "
-                                  "large-deflection-cantilever")
-    p_study.add_argument("name", choices=("convergence", "stability", "timestep", "grid-crossing",
-                                          "bases", "readings", "mms", "bar", "colliding-disks",
-                                          "cooks-membrane", "aspect-ratio",
-                                          "large-deflection-cantilever"))
+                             help="verification study: " + ", ".join(names[:-1]) + " or " + names[-1])
+    p_study.add_argument("name", choices=tuple(names),
+                         help="the study: " + "; ".join(f"{s.name}: {s.help}" for s in CATALOGUE))
     p_study.add_argument("--out", type=Path, required=True, help="output folder")
     p_study.add_argument("--integrations", "--schemes", dest="integrations", default=None,
                          help="comma-separated integration rules (default: every rule but the F-bar ones; "
@@ -231,11 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_study.add_argument("--methods", default=None,
                          help="comma-separated methods (e.g. standard,gimp+selective-consistent)")
     p_study.add_argument("--cell-sizes", default=None,
-                         help="comma-separated cell sizes in m (convergence: 0.5,0.25,0.125; "
-                              "stability: 0.5,0.25; timestep: 0.5; grid-crossing: 0.125; "
-                              "bases: 0.5; mms: 0.125,0.0625,0.03125,0.015625; bar: 1,0.5,0.25,0.125; "
-                              "cooks-membrane: 4,2,1 plane stress, 4,2 and 4 plane strain; "
-                              "large-deflection-cantilever: 0.5,0.25,0.125)")
+                         help="comma-separated cell sizes in m (" + "; ".join(
+                             f"{s.name}: {s.cell_sizes}" for s in CATALOGUE if s.cell_sizes) + ")")
     p_study.add_argument("--wall-treatments", default=None,
                          help="mms: comma-separated wall treatments (reflect, boundary-spline, none) "
                               "crossed with the methods on the axis-aligned problem (default: the "
@@ -534,14 +527,14 @@ def run_study(args: argparse.Namespace) -> int:
         sizes = parse_cell_sizes(args.cell_sizes)
         if sizes is not None:
             check_study_cell_sizes(sizes)
-        if sizes is not None and args.name == "timestep" and len(sizes) != 1:
-            raise CliError("--cell-sizes for the timestep study takes one value")
-
-        takes = inspect.signature(STUDIES[args.name]).parameters
+        takes = inspect.signature(STUDIES[args.name].run).parameters
+        one_size = "cell_size" in takes and "cell_sizes" not in takes  # a study at one resolution
+        if sizes is not None and one_size and len(sizes) != 1:
+            raise CliError(f"--cell-sizes for the {args.name} study takes one value")
         if sizes is not None and "cell_sizes" not in takes and "cell_size" not in takes:
             raise CliError(f"--cell-sizes does not apply to study '{args.name}' (it fixes its "
                            "own resolution)")
-        mms_kwargs = _mms_args(args)
+        mms_kwargs = _mms_args(args, takes)
         cluster = _cluster(args)
         with _closed_on_error(cluster):
             prepare_folder(args.out, args.overwrite)
@@ -552,11 +545,10 @@ def run_study(args: argparse.Namespace) -> int:
     kwargs.update(cluster)
     kwargs.update(mms_kwargs)
     if sizes is not None:
-        kwargs["cell_size" if args.name == "timestep" else "cell_sizes"] = (
-            sizes[0] if args.name == "timestep" else sizes)
+        kwargs["cell_size" if one_size else "cell_sizes"] = sizes[0] if one_size else sizes
     with _closed(cluster):
         try:
-            result = STUDIES[args.name](**kwargs)
+            result = STUDIES[args.name].run(**kwargs)
         except ConfigError as exc:  # e.g. a case beyond the memory (build_solver's check)
 
             mark_unfinished(args.out, str(exc))
@@ -568,17 +560,17 @@ def run_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _mms_args(args: argparse.Namespace) -> dict:
-    """``--wall-treatments``, ``--amplitudes`` and ``--problems`` of ``study mms`` as keyword
-    arguments (one-line errors; refused for the other studies)."""
+def _mms_args(args: argparse.Namespace, takes) -> dict:
+    """``--wall-treatments``, ``--amplitudes`` and ``--problems`` (the options of ``study mms``) as
+    keyword arguments (one-line errors; refused for a study whose function does not take them,
+    ``takes``: its parameters)."""
     out: dict = {}
-    given = {"--wall-treatments": args.wall_treatments, "--amplitudes": args.amplitudes,
-             "--problems": args.problems}
-    if args.name != "mms":
-        for flag, value in given.items():
-            if value is not None:
-                raise CliError(f"{flag} applies to study 'mms' only")
-        return out
+    given = {"--wall-treatments": ("wall_treatments", args.wall_treatments),
+             "--amplitudes": ("amplitudes", args.amplitudes), "--problems": ("problems", args.problems)}
+    for flag, (name, value) in given.items():
+        if value is not None and name not in takes:
+            owners = [s.name for s in CATALOGUE if name in inspect.signature(s.run).parameters]
+            raise CliError(f"{flag} applies to study {', '.join(repr(o) for o in owners)} only")
 
     if args.wall_treatments is not None:
         valid = [t.value for t in WallTreatment]

@@ -71,12 +71,13 @@ def test_elastic_plastic_beam_curve():
 def test_the_study_is_registered_with_the_cli():
     """``taichi-mpm study aspect-ratio --out DIR`` parses and names the study's function."""
     from taichi_mpm.cli import build_parser
-    from taichi_mpm.studies.aspect_ratio import aspect_ratio
-    from taichi_mpm.studies.catalogue import OWN_OUTPUTS, STUDIES
+    from taichi_mpm.studies.aspect_ratio import aspect_figure, aspect_markdown, aspect_ratio
+    from taichi_mpm.studies.catalogue import STUDIES
 
     args = build_parser().parse_args(["study", "aspect-ratio", "--out", "somewhere"])
     assert args.name == "aspect-ratio"
-    assert STUDIES["aspect-ratio"] is aspect_ratio and "aspect-ratio" in OWN_OUTPUTS
+    record = STUDIES["aspect-ratio"]
+    assert (record.run, record.table, record.figure) == (aspect_ratio, aspect_markdown, aspect_figure)
 
 
 # The slender beam at the coarse level h = 0.5 m (4 cells through the depth). Tolerance, from

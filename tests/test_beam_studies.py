@@ -13,7 +13,10 @@ from taichi_mpm.method import parse_method
 from taichi_mpm.references.fem import PlaneModel
 from taichi_mpm.references.cantilever import Cantilever
 from taichi_mpm.problems.registry import get_scenario
-from taichi_mpm.studies.catalogue import convergence, fitted_order, is_stable, stability, timestep
+from taichi_mpm.measures.rates import fitted_order
+from taichi_mpm.studies.convergence import convergence
+from taichi_mpm.studies.stability import is_stable, stability
+from taichi_mpm.studies.timestep import timestep
 from taichi_mpm.method.integration import (INTEGRATIONS, SELECTIVE, SELECTIVE_CONSISTENT, STANDARD,
                                            dilatation_patch)
 
@@ -124,7 +127,7 @@ def test_stable_at_the_critical_step_and_unstable_at_twice_it(scheme):
         # stored energy is that of the projected strain, the internal force works on the
         # point's own; measured -5.5 % of the gravity work at 0.25, 1.0 and 1.7 h/c alike), so
         # its stability is judged by the run: to t_end at h/c, an energy blow-up at 2 h/c
-        from taichi_mpm.studies.catalogue import _run
+        from taichi_mpm.studies.runs import _run
 
         assert _run(base, scheme, dt=1.0 * base.critical_dt)["failure"] is None
         assert _run(base, scheme, dt=2.0 * base.critical_dt)["failure"] is not None

@@ -8,7 +8,7 @@ import pytest
 from taichi_mpm import ConfigError, build_solver, get_scenario, parse_method
 from taichi_mpm.config import RampShape, with_overrides
 from taichi_mpm.references.paper import EXTREMES, PAPER_FIG2
-from taichi_mpm.studies.catalogue import ROBUST, _extremes
+from taichi_mpm.studies.readings import ROBUST, _extremes
 
 PAPER = get_scenario("cantilever-plastic-paper").config
 # The paper prints whole pascals (rounding +-0.5 Pa). Under this reading the eight robust

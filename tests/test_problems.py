@@ -286,7 +286,7 @@ def test_every_study_takes_what_the_cli_passes():
     from taichi_mpm.studies.catalogue import STUDIES
 
     for name, study in STUDIES.items():
-        params = inspect.signature(study).parameters
+        params = inspect.signature(study.run).parameters
         assert {"methods", "workers", "scheduler"} <= set(params), name
 
 

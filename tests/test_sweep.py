@@ -136,7 +136,7 @@ def test_a_study_on_two_workers_gives_the_serial_rows():
     agree to its round-off (its sparse solves differ in the last digits from run to run even
     serially: measured 7e-14 relative)."""
     from taichi_mpm.method import parse_method
-    from taichi_mpm.studies.catalogue import bases
+    from taichi_mpm.studies.bases import bases
 
     methods = [parse_method(m) for m in ("standard", "selective-consistent")]
     serial = bases(methods, cell_sizes=(1.0,))["rows"]

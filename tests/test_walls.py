@@ -228,7 +228,7 @@ def test_mms_axis_aligned_second_order_with_rollers(label):
     thresholds (<= 1.5e-2 at h = 1/32, pairwise >= 1.6). Before the walls per component the
     same series gave 0.474, 0.219, 0.103 (order 1.1): the fold of a clamp at the rollers."""
     from taichi_mpm.studies.exact import run_exact_case
-    from taichi_mpm.studies.catalogue import fitted_order
+    from taichi_mpm.measures.rates import fitted_order
 
     hs = (1 / 8, 1 / 16, 1 / 32)
     errors = [run_exact_case("mms-axis-aligned", label, h)["displacement_relative_l2"] for h in hs]

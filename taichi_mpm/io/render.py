@@ -282,7 +282,7 @@ def comparison_figure(finals: dict[str, Snapshot], path: Path, scenario: str, sp
     if notes:
         heading += "\n" + "; ".join(f"{k}: {v}" for k, v in notes.items())
     fig.suptitle(heading, color=FAILED_COLOUR if notes else "black")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 ENERGY_TERMS = (("kinetic", "kinetic"), ("strain", "strain"), ("gravity_work", "work of body force"),
@@ -365,7 +365,7 @@ def energy_figure(histories: dict[str, dict[str, np.ndarray]], path: Path, scena
     ax_err.set_xlabel("time t (s)")
     ax_err.set_ylabel("balance error (J/m)\nK + U + D - W - (K + U)(0)")
     ax_err.grid(alpha=0.3)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def tip_figure(histories: dict[str, dict[str, np.ndarray]], path: Path, scenario: str,
@@ -399,150 +399,15 @@ def tip_figure(histories: dict[str, dict[str, np.ndarray]], path: Path, scenario
     ax.set_title(f"{scenario}: {what},\n{_reached(histories, notes)}", fontsize=9,
                  color=FAILED_COLOUR if notes else "black")
     ax.grid(alpha=0.3)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def save_figure(fig: plt.Figure, path: Path) -> None:
+    """Write ``fig`` to ``path`` as a PNG (atomically) and close it."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
     atomic_write(path, lambda f: f.write(buf.getvalue()))
-
-
-def study_figure(result: dict, path: Path) -> None:
-    """The plot of a verification study (see :mod:`taichi_mpm.studies.catalogue`)."""
-    rows = result["rows"]
-    schemes = list(dict.fromkeys(r["method"] for r in rows if "method" in r))
-    name = result["study"]
-    if name == "convergence":
-        fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), layout="constrained", dpi=DPI)
-        panels = (("tip_error_fe", "|tip deflection error| vs 2-D FE"),
-                  ("shear_profile_error", r"$\sigma_{xy}$ profile error at mid-span (rel. L2)"),
-                  ("bending_profile_error", r"$\sigma_{xx}$ profile error at mid-span (rel. L2)"))
-        for ax, (key, title) in zip(axes, panels):
-            for s, scheme in enumerate(schemes):
-                mine = [r for r in rows if r["method"] == scheme and r["stable"]]
-                h = np.array([r["cell_size"] for r in mine])
-                e = np.abs([r[key] for r in mine])
-                order = result["orders"][scheme][key]
-                ax.loglog(h, e, "o" + SCHEME_STYLES[s % 4], label=f"{scheme} (order {order:.2f})")
-            hs = np.array(sorted({r["cell_size"] for r in rows}))
-            for p, ls in ((1, ":"), (2, "--")):
-                ref = [r for r in rows if r["stable"]]
-                if ref:
-                    e0 = np.nanmax(np.abs([r[key] for r in ref]))
-                    ax.loglog(hs, e0 * (hs / hs.max()) ** p, ls, color="0.6", lw=0.8,
-                              label=f"slope {p}")
-            ax.set_xticks(hs, [f"{h:g}" for h in hs])
-            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
-            ax.set_xlabel("cell size h (m)")
-            ax.set_ylabel("relative error (-)")
-            ax.set_title(title, fontsize=10)
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=7)
-        fig.suptitle("Convergence, quasi-static elastic cantilever (t = 1.5 s, damped); "
-                     "unstable runs left out")
-    elif name == "grid-crossing":
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained", dpi=DPI)
-        speeds = sorted({r["speed"] for r in rows})
-        panels = (("sxx_noise", r"$\sigma_{xx}$ noise: RMS off the mode shape"),
-                  ("shear_noise", r"spurious $\sigma_{xy}$ (exact: 0), RMS"),
-                  ("sxx_error", r"$\sigma_{xx}$ error against the exact field, RMS"))
-        x = np.arange(len(schemes))
-        width = 0.8 / len(speeds)
-        for ax, (key, title) in zip(axes, panels):
-            for k, U in enumerate(speeds):
-                vals = [next((r.get(key, np.nan) for r in rows
-                              if r["method"] == m and r["speed"] == U), np.nan) for m in schemes]
-                crossed = next(r["cells_crossed"] for r in rows if r["speed"] == U)
-                ax.bar(x + (k - (len(speeds) - 1) / 2) * width, np.maximum(vals, 1e-12), width,
-                       label=f"U = {U:g} m/s ({crossed:g} cells crossed)")
-            ax.set_yscale("log")
-            ax.set_xticks(x, schemes, rotation=60, ha="right", fontsize=7)
-            ax.set_ylabel(r"relative to $\rho c V_0$ (-)")
-            ax.set_title(title, fontsize=10)
-            ax.grid(alpha=0.3, axis="y", which="both")
-            ax.legend(fontsize=7)
-        fig.suptitle(f"Grid crossing: free-free axial mode carried across the grid, h = "
-                     f"{rows[0]['cell_size']:g} m, t = 0 to {result['t_end']:g} s")
-    elif name == "bases":
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained", dpi=DPI)
-        ok = [r for r in rows if r["stable"]]
-        x = np.arange(len(ok))
-        labels = [r["method"] for r in ok]
-        colours = [f"C{sorted({q['basis'] for q in ok}).index(r['basis'])}" for r in ok]
-        panels = (("tip_error_fe", "tip error against 2-D FE at t = 1 s (%)", 100.0),
-                  ("sxy_max", r"largest $\sigma_{xy}$ (Pa; > 0 is wrong-signed)", 1.0),
-                  ("wall_time_s", "wall time of the run loop, shared machine (s)", 1.0))
-        for ax, (key, title, scale) in zip(axes, panels):
-            ax.bar(x, [scale * r[key] for r in ok], color=colours)
-            ax.axhline(0.0, color="k", lw=0.8)
-            ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
-            ax.set_title(title, fontsize=10)
-            ax.grid(alpha=0.3, axis="y")
-        axes[0].set_ylabel("%")
-        axes[1].set_ylabel("Pa")
-        axes[2].set_ylabel("s")
-        fig.suptitle("The paper's elastic cantilever A/B on every basis, h = "
-                     f"{rows[0]['cell_size']:g} m, t = 1 s (colour: basis)")
-    elif name == "readings":
-        fig, ax = plt.subplots(figsize=(13, 5.0), layout="constrained", dpi=DPI)
-        labels = [f"{r['ramp_shape']}, V {'upd' if r['volume_update'] else 'const'}, "
-                  f"theta {r['load_time']:g}, dt {r['dt']:g}, {r['update']}" for r in rows]
-        x = np.arange(len(rows))
-        ax.bar(x - 0.2, [100 * r["max_distance"] for r in rows], 0.4, label="all twelve extremes")
-        ax.bar(x + 0.2, [100 * r["max_distance_robust"] for r in rows], 0.4,
-               label="the eight robust ones")
-        ax.set_yscale("log")
-        ax.set_xticks(x, labels, rotation=90, fontsize=5.5)
-        ax.set_ylabel("largest relative distance to Fig. 2 (%)")
-        ax.grid(alpha=0.3, axis="y", which="both")
-        ax.legend(fontsize=8)
-        ax.set_title("Readings of the paper's text against its Fig. 2 (elastoplastic beam, t = 1 s; "
-                     "standard and selective), best first", fontsize=10)
-    elif name == "stability":
-        fig, axes = plt.subplots(1, 3 if result.get("plastic") else 1,
-                                 figsize=(17, 4.4) if result.get("plastic") else (7.5, 4.2),
-                                 layout="constrained", dpi=DPI, squeeze=False)
-        ax = axes[0, 0]
-        labels = [f"{r['method']}\nh = {r['cell_size']:g} m" for r in rows]
-        values = [max(r["energy_error_max"], 1e-8) for r in rows]
-        colours = ["tab:green" if r["bounded"] else "tab:red" for r in rows]
-        ax.bar(range(len(rows)), values, color=colours)
-        ax.set_yscale("log")
-        ax.axhline(0.01, color="k", ls="--", lw=0.8, label="stability criterion")
-        ax.set_xticks(range(len(rows)), labels, fontsize=7)
-        ax.set_ylabel("max |energy balance error| / work of gravity (-)")
-        ax.set_title(f"Stability, undamped elastic cantilever to t = {rows[0]['t_end']:g} s "
-                     "(green: bounded, red: not)", fontsize=10)
-        ax.legend(fontsize=8)
-        if result.get("plastic"):
-            for s in result["plastic"]["series"]:
-                style = "-" if s["reading"] == "default" else "--"
-                label = f"{s['method']} ({s['reading']} reading)"
-                axes[0, 1].plot(s["t"], s["sxy_max"], style, lw=1.0, label=label)
-                axes[0, 2].plot(s["t"], s["tip"], style, lw=1.0, label=label)
-            axes[0, 1].axhline(0.0, color="k", lw=0.6)
-            axes[0, 1].set_xlabel("time t (s)")
-            axes[0, 1].set_ylabel(r"largest $\sigma_{xy}$ (Pa; > 0 is wrong-signed)")
-            axes[0, 1].set_title("Elastoplastic beam, h = 0.5 m, undamped", fontsize=10)
-            axes[0, 2].set_xlabel("time t (s)")
-            axes[0, 2].set_ylabel("tip deflection (m)")
-            axes[0, 2].set_title("Elastoplastic beam: tip deflection", fontsize=10)
-            for a in axes[0, 1:]:
-                a.grid(alpha=0.3)
-                a.legend(fontsize=6)
-    else:
-        fig, ax = plt.subplots(figsize=(6.5, 4.0), layout="constrained", dpi=DPI)
-        values = [r["largest_stable_fraction"] or 0.0 for r in rows]
-        ax.bar(range(len(rows)), values, color="tab:blue")
-        ax.axhline(1.0, color="k", ls="--", lw=0.8, label="h / c")
-        ax.set_xticks(range(len(rows)), [r["method"] for r in rows])
-        ax.set_ylabel("largest stable dt / (h / c) (-)")
-        ax.set_title(f"Largest stable time step, h = {result['cell_size']:g} m, "
-                     f"t = 0 to {result['t_end']:g} s", fontsize=10)
-        ax.legend(fontsize=8)
-    _save(fig, path)
 
 
 class MovieFigure:
@@ -656,4 +521,4 @@ def sweep_figure(path: Path, series: dict[str, list[tuple[object, float]]], x_la
     ax.grid(alpha=0.3, which="both")
     if series:
         ax.legend(fontsize=7)
-    _save(fig, path)
+    save_figure(fig, path)

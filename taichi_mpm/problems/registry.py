@@ -9,14 +9,10 @@ demos and the tests use.
 """
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from ..config import Config, ConfigError, Kinematics, Material, Plane, RampShape, Support, suggest
 from ..engine.limits import check_memory
 from ..engine.solver import KernelPath, Solver
-from ..engine.state import GridSpec, State
+from ..engine.state import State
 from ..method import Method
 from ..method.integration import Integration
 from . import cook, disks, large_deflection, manufactured  # manufactured also registers the fields of its problems

@@ -57,6 +57,7 @@ from ..problems.setup import Body, BodyForce, Fix, Setup, Shape, Traction
 from ..references import limit_analysis as la
 from ..references.fem import PlaneModel
 from ..parallel import map_cases
+from .study import Study
 
 HEIGHT = 2.0  # m
 RATIOS = (0.5, 1.0, 2.0, 4.0, 8.0)  # L / H
@@ -654,3 +655,8 @@ def zones_figure(result: dict, path, ratios: Sequence[float] = MAP_RATIOS,
                  fontsize=9)
     fig.savefig(path)
     plt.close(fig)
+
+
+STUDY = Study("aspect-ratio", "shear-dominated collapse: cantilevers of several aspect "
+              "ratios loaded to collapse against limit analysis", aspect_ratio, aspect_markdown,
+              aspect_figure)

@@ -27,6 +27,7 @@ from ..parallel import map_cases
 from ..problems.cook import cook_config, BENCHMARK, END_PERIODS, LOAD_FACTOR, RAMP_PERIODS
 from ..references.cook_fe import LEVELS, convergence
 from .exact import run_measured
+from .study import Study
 
 BASES = ("linear", "bspline2")
 RULES = ("standard", "selective", "selective-consistent", "bbar", "selective-bbar")
@@ -132,7 +133,6 @@ def fitted_orders(rows: list[dict]) -> dict:
     return orders
 
 
-COOK_STUDIES = {"cooks-membrane": cooks_membrane}
 
 
 def _fmt(v: object, spec: str = ".4g") -> str:
@@ -273,3 +273,8 @@ def cook_figure(result: dict, path) -> None:
                  + ", ".join(f"{k}: T1 = {v:.3g}" for k, v in periods.items()) + ")", fontsize=10)
     fig.savefig(path)
     plt.close(fig)
+
+
+STUDY = Study("cooks-membrane", "Cook's membrane: the corner's deflection against the FE "
+              "reference, plane stress and near-incompressible plane strain", cooks_membrane,
+              cook_markdown, cook_figure, cell_sizes="4,2,1 plane stress, 4,2 and 4 plane strain")

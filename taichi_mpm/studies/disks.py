@@ -10,6 +10,7 @@ import numpy as np
 
 from ..method import Method
 from .exact import run_cases
+from .study import Study
 
 DISKS_METHODS = ("standard", "pic", "blend", "usl", "usl+pic", "usl+blend", "usf", "usf+pic",
                  "usf+blend", "bspline2", "bspline2+apic", "bspline2+pic")
@@ -76,3 +77,7 @@ def disks_figure(result: dict, path) -> None:
                  + (f" (unstable, not drawn: {', '.join(unstable)})" if unstable else ""))
     fig.savefig(path)
     plt.close(fig)
+
+
+STUDY = Study("colliding-disks", "two elastic disks colliding (Sulsky et al. 1994): energy "
+              "and momentum through the impact", colliding_disks, disks_markdown, disks_figure)

@@ -23,6 +23,7 @@ from ..problems.registry import build_solver, get_scenario
 from ..measures.problems import reference_measures
 from ..measures.rates import fitted_order
 from ..parallel import map_cases
+from .study import Study
 
 MMS_PROBLEMS = ("mms-axis-aligned", "mms-vortex")
 MMS_CELL_SIZES = {"mms-axis-aligned": (1 / 8, 1 / 16, 1 / 32, 1 / 64),
@@ -223,7 +224,6 @@ def bar(methods: Sequence[Method] | None = None, cell_sizes: Sequence[float] | N
                     "max |E(t) - E(0)| / E(0); period from the zero crossings of v_cm"}
 
 
-EXACT_STUDIES = {"mms": mms, "bar": bar}
 
 COLUMNS = {"mms": ("problem", "method", "wall_treatment", "amplitude", "cell_size", "n_points",
                    "stable", "displacement_relative_l2", "stress_relative_l2", "wall_time_s"),
@@ -300,3 +300,12 @@ def exact_figure(result: dict, path) -> None:
                  + "; dt = h / c / 4; legend: method (fitted order)")
     fig.savefig(path)
     plt.close(fig)
+
+
+STUDIES = (
+    Study("mms", "manufactured solutions: space-time error against h on the axis-aligned and vortex "
+          "problems, fitted orders", mms, exact_markdown, exact_figure,
+          cell_sizes="0.125,0.0625,0.03125,0.015625"),
+    Study("bar", "the vibrating bar against its exact solution at each cell size", bar,
+          exact_markdown, exact_figure, cell_sizes="1,0.5,0.25,0.125"),
+)

@@ -29,6 +29,7 @@ from ..config import Config
 from ..references.fem import PlaneModel
 from ..references.cantilever import Cantilever
 from ..parallel import map_cases
+from .study import Study
 
 NAME = "large-deflection-cantilever"
 BASES = ("linear", "gimp", "bspline2", "bspline3")
@@ -240,7 +241,6 @@ def merge_results(first: dict, *more: dict) -> dict:
     return out
 
 
-STUDIES = {NAME: large_deflection_cantilever}
 
 
 def _fmt(v: object, spec: str = ".4g") -> str:
@@ -398,3 +398,8 @@ def ldc_figure(result: dict, path) -> None:
                  "reference is converged)")
     fig.savefig(path)
     plt.close(fig)
+
+
+STUDY = Study(NAME, "the large-deflection cantilever's tip history against the "
+              "total-Lagrangian FE reference at each cell size", large_deflection_cantilever,
+              ldc_markdown, ldc_figure, cell_sizes="0.5,0.25,0.125")
