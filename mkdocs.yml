@@ -96,5 +96,6 @@ nav:
   - Engineering:
       - Performance: performance.md
       - Layout: layout.md
+      - Problems and studies as records: problems-and-studies.md
       - Dependencies: dependencies.md
       - API reference: api.md
