@@ -46,7 +46,7 @@ def captured(monkeypatch):
         figures[Path(path).name] = fig
         fig.canvas.draw()
 
-    monkeypatch.setattr(render, "_save", keep)
+    monkeypatch.setattr(render, "save_figure", keep)
     yield figures
     for fig in figures.values():
         render.plt.close(fig)
