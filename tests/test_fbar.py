@@ -90,10 +90,10 @@ def _run(config, label, path, steps=60):
     pytest.param(m, marks=pytest.mark.slow)
     for m in ("musl-unremapped+fbar", "usl+selective-fbar", "usf+fbar")])
 def test_the_three_kernel_paths_agree(label):
-    """The beam under gravity, 60 steps: the scatter and coloured paths add in another order
-    (atomics, bins), so they agree to round-off only; the F-bar change itself (against the
+    """The beam under gravity, 60 steps: the scatter, private and coloured paths add in another
+    order (atomics, per-chunk grids, bins), so they agree to round-off only; the F-bar change itself (against the
     standard rule) is far above it."""
-    paths = [KernelPath.FUSED, KernelPath.SCATTER] + (
+    paths = [KernelPath.FUSED, KernelPath.SCATTER, KernelPath.PRIVATE] + (
         [KernelPath.COLOURED] if not label.startswith("bspline2") else [])
     snaps = [_run(BEAM, label, p) for p in paths]
     scale = np.abs(snaps[0].stress).max()

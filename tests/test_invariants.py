@@ -46,7 +46,7 @@ def test_kernel_paths_agree(method):
         s.advance(800)
     a = solvers[KernelPath.FUSED].snapshot()
     assert a.plastic_strain.max() > 0.0  # it yielded
-    for path in (KernelPath.SCATTER, KernelPath.COLOURED):
+    for path in (KernelPath.SCATTER, KernelPath.COLOURED, KernelPath.PRIVATE):
         b = solvers[path].snapshot()
         # same arithmetic, different order of the nodal sums: round-off relative to the scale
         scale = np.abs(a.stress).max()

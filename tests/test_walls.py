@@ -265,14 +265,14 @@ def test_study_mms_options(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_roller_folds_agree_on_the_three_kernel_paths():
-    """The per-component folds give the same motion on the fused, scatter and coloured paths
-    (the coloured path bins the points and adds bin by bin; round-off only). Slow: the
-    coloured kernels of bspline2 take minutes to compile (measured 6 min on the loaded CPU)."""
+    """The per-component folds give the same motion on every kernel path (the coloured path
+    bins the points and adds bin by bin, the private one adds per-chunk grids; round-off
+    only). Slow: four compiles of the bspline2 kernels with per-component folds."""
     from taichi_mpm.engine.solver import KernelPath
 
     method = parse_method("bspline2")
     runs = []
-    for path in (KernelPath.FUSED, KernelPath.SCATTER, KernelPath.COLOURED):
+    for path in KernelPath:
         solver = build_solver(QUARTER, method, path=path)
         solver.advance(40)
         assert solver.failure() is None

@@ -33,13 +33,18 @@ written once as the contribution of one point to one node. Three kernel paths
   straightforward MPM; the right choice on a GPU);
 - ``COLOURED``: points binned by their stencil's first node every step (a counting sort), and
   transfers to the grid bin by bin in S x S colours (bins S apart share no node, S the stencil
-  width), so the transfers need no floating-point atomics and each point is visited once.
+  width), so the transfers need no floating-point atomics and each point is visited once; the
+  colour is a kernel argument, so one kernel serves the S x S launches and compiles once;
+- ``PRIVATE``: the points split into one contiguous chunk per thread; each chunk scatters with
+  plain adds into a grid of its own, and a node pass adds the chunks' grids into the shared one
+  in a fixed order (no atomics, points visited in memory order as on the fused path).
 """
 
 import enum
 import logging
 from dataclasses import dataclass
 
+import numpy as np
 import taichi as ti
 
 from ..config import Config, Material, Plane
@@ -66,6 +71,7 @@ class KernelPath(enum.Enum):
     FUSED = "fused"
     SCATTER = "scatter"
     COLOURED = "coloured"
+    PRIVATE = "private"
 
 
 def default_path(n_points: int, stencil: int = 2) -> KernelPath:
@@ -244,6 +250,17 @@ class Solver:
         self._nbins = (nx - self._S + 1, ny - self._S + 1)  # stencil first nodes
         self._n_cells = self._nbins[0] * self._nbins[1]
         self._bin_in_update = self.path is KernelPath.COLOURED
+        self._private = self.path is KernelPath.PRIVATE
+        if self._private:  # one grid per chunk of points, and the box of nodes it touched
+            threads = ti.lang.impl.current_cfg().cpu_max_num_threads
+            self._n_chunks = max(1, min(threads, available_cpus(), state.n_points))
+            self._chunk = max(1, -(-state.n_points // self._n_chunks))
+            shape = (self._n_chunks, nx, ny)
+            self._pm = ti.field(float, shape)
+            self._pmv = ti.Vector.field(DIM, float, shape)
+            self._pf = ti.Vector.field(DIM, float, shape)
+            self._box = ti.Vector.field(2 * DIM, ti.i32, self._n_chunks)  # first nodes: lo, hi
+            self._box.from_numpy(np.array([[nx, ny, -1, -1]] * self._n_chunks, dtype=np.int32))
         if self._bin_in_update:
             self._cell_count = ti.field(ti.i32, self._n_cells)  # points per bin
             self._cell_start = ti.field(ti.i32, self._n_cells + 1)  # first slot of each bin
@@ -260,6 +277,9 @@ class Solver:
             self._inc_p = ti.Vector.field(6, float, state.n_points)
             self._theta_i = ti.field(float, (nx, ny))  # sum N M theta, then / m_i
             self._cell_patch = dilatation_patch(method) == "cell"
+            if self._private:
+                self._pth = ti.field(float, (self._n_chunks, nx, ny))
+                self._pwc = ti.field(float, (self._n_chunks, nx, ny))
             self._total = method.integration.dilatation_total
             if self._cell_patch:  # theta_i of node i is then that of the cell above-right of it
                 self._wc_i = ti.field(float, (nx, ny))  # sum V_p of the cell's points
@@ -321,6 +341,9 @@ class Solver:
         m = self.method
         coloured = self.path is KernelPath.COLOURED
         sorted_ = False
+        if not coloured:
+            self._step_kernel(n_p, n_x, step, m)
+            return
         for ph in self._plan:
             if ph.on == "nodes":
                 self._node_pass(n_x, m, ph)
@@ -590,19 +613,41 @@ class Solver:
             b = self._body_force(p, step)
             fe = self._traction_force(p, step)
         M, V, sig, v, C = self._point_data(p, m, ph)
+        if ti.static(self._private):  # the chunk's box of stencil first nodes
+            t = p // self._chunk
+            box = self._box[t]
+            self._box[t] = ti.Vector([ti.min(box[0], base[0]), ti.min(box[1], base[1]),
+                                      ti.max(box[2], base[0]), ti.max(box[3], base[1])])
         for a, c in ti.static(ti.ndrange(S, S)):
             I = base + ti.Vector([a, c])
             dm, df, dmv = self._contribution(M, V, sig, v, C, W, I, X, a, c, b, fe, m, ph)
-            if ti.static(ph.mass):
-                s.m_i[I] += dm
-            if ti.static(ph.force):
-                s.f_i[I] += df
-            if ti.static(ph.momentum):
-                s.mv_i[I] += dmv
-            if ti.static(ph.dilatation and not self._cell_patch):
-                self._theta_i[I] += W[0, a] * W[2, c] * M * self._inc_p[p][4]
+            if ti.static(self._private):
+                self._deposit(p, I, dm, df, dmv, W[0, a] * W[2, c] * M, ph)
+            else:
+                if ti.static(ph.mass):
+                    s.m_i[I] += dm
+                if ti.static(ph.force):
+                    s.f_i[I] += df
+                if ti.static(ph.momentum):
+                    s.mv_i[I] += dmv
+                if ti.static(ph.dilatation and not self._cell_patch):
+                    self._theta_i[I] += W[0, a] * W[2, c] * M * self._inc_p[p][4]
         if ti.static(ph.dilatation and self._cell_patch):
             self._cell_scatter(p, X)
+
+    @ti.func
+    def _deposit(self, p, I, dm, df, dmv, NM, ph: ti.template()):
+        """The private path: point p's contribution to node I, added (plainly: no other thread
+        writes this chunk's grid) into the grid of p's chunk."""
+        t = p // self._chunk
+        if ti.static(ph.mass):
+            self._pm[t, I] = self._pm[t, I] + dm
+        if ti.static(ph.momentum):
+            self._pmv[t, I] = self._pmv[t, I] + dmv
+        if ti.static(ph.force):
+            self._pf[t, I] = self._pf[t, I] + df
+        if ti.static(ph.dilatation and not self._cell_patch):
+            self._pth[t, I] = self._pth[t, I] + NM * self._inc_p[p][4]
 
     # ----- node passes -----
     @ti.func
@@ -686,7 +731,7 @@ class Solver:
         if ti.static(self.config.damping > 0.0):
             # implicit mass-proportional damping dv/dt = -alpha v, unconditionally stable
             damped = v / (1.0 + self.config.damping * self.dt)
-            s.wd_p[p] += 0.5 * s.M_p[p] * (v.norm_sqr() - damped.norm_sqr())
+            s.wd_p[p] = s.wd_p[p] + (0.5 * s.M_p[p] * (v.norm_sqr() - damped.norm_sqr()))
             v = damped
         if ti.static(self._holds):  # a held dof keeps zero velocity (and no affine part)
             keep = self._point_free(p)
@@ -838,8 +883,8 @@ class Solver:
                     # V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
                     d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
                                                           self.config.poisson_ratio))
-                    s.diss_p[p] += d
-                    s.epsp_p[p] += d / (V * self._sigma_0)
+                    s.diss_p[p] = s.diss_p[p] + (d)
+                    s.epsp_p[p] = s.epsp_p[p] + (d / (V * self._sigma_0))
             s.sigma_p[p] = new
             if ti.static(self._finite):
                 s.V_p[p] = V
@@ -849,9 +894,9 @@ class Solver:
             dx *= self.dt
             if ti.static(self._holds):
                 dx = dx * self._point_free(p)
-            s.wg_p[p] += s.M_p[p] * self._body_force(p, step).dot(dx)
+            s.wg_p[p] = s.wg_p[p] + (s.M_p[p] * self._body_force(p, step).dot(dx))
             if ti.static(self._traction):  # work of the tractions, booked with the body force's
-                s.wg_p[p] += self._traction_force(p, step).dot(dx)
+                s.wg_p[p] = s.wg_p[p] + (self._traction_force(p, step).dot(dx))
             x = s.x_p[p] + dx
             s.x_p[p] = x
             check = ti.abs(x).sum() + ti.abs(new).sum() + ti.abs(s.v_p[p]).sum()
@@ -908,11 +953,17 @@ class Solver:
 
     @ti.func
     def _cell_scatter(self, p, X):
-        """Cell patch: V_p theta_p and V_p into the point's cell (atomic adds on every path)."""
+        """Cell patch: V_p theta_p and V_p into the point's cell (atomic adds; the private path
+        adds into its chunk's grid)."""
         c = self._cell_of(X)
         V = self.state.V_p[p]
-        self._theta_i[c] += V * self._inc_p[p][4]
-        self._wc_i[c] += V
+        if ti.static(self._private):
+            t = p // self._chunk
+            self._pth[t, c] = self._pth[t, c] + V * self._inc_p[p][4]
+            self._pwc[t, c] = self._pwc[t, c] + V
+        else:
+            self._theta_i[c] += V * self._inc_p[p][4]
+            self._wc_i[c] += V
 
     @ti.func
     def _impose_dilatation(self, de, spin, theta, theta_bar):
@@ -1018,18 +1069,78 @@ class Solver:
         else:
             self._point(p, step, m, ph)
 
-    # ----- kernels: parallel paths, one launch per pass -----
+    # ----- kernels: parallel paths -----
     # (loop sizes are arguments so that compile() can launch each kernel on no work)
     @ti.kernel
+    def _step_kernel(self, n_p: ti.i32, n_x: ti.i32, step: ti.i32, m: ti.template()):
+        """One step of the scatter or private path in one launch: each pass a parallel loop
+        (a launch from Python costs about as much as a pass over 10^4 points)."""
+        for ph in ti.static(self._plan):
+            if ti.static(ph.on_nodes):
+                self._node_loop(n_x, m, ph)
+            elif ti.static(self._private and ph.scatters):
+                self._chunk_loop(n_p, step, m, ph)
+                self._gather_chunks(n_x, ph)
+            else:
+                self._point_loop(n_p, step, m, ph)
+
+    @ti.kernel
     def _node_pass(self, n_x: ti.i32, m: ti.template(), ph: ti.template()):
-        for i, j in ti.ndrange(n_x, self._nodes[1]):
-            self._node(ti.Vector([i, j]), m, ph)
+        self._node_loop(n_x, m, ph)
 
     @ti.kernel
     def _point_pass(self, n_p: ti.i32, step: ti.i32, m: ti.template(), ph: ti.template()):
+        self._point_loop(n_p, step, m, ph)
+
+    @ti.func
+    def _node_loop(self, n_x, m: ti.template(), ph: ti.template()):
+        for i, j in ti.ndrange(n_x, self._nodes[1]):
+            self._node(ti.Vector([i, j]), m, ph)
+
+    @ti.func
+    def _point_loop(self, n_p, step, m: ti.template(), ph: ti.template()):
+        # n_p is 0 (compile) or every point; the inner bound is a constant (faster code)
+        n = ti.static(self.state.n_points)
         for blk in range((n_p + POINT_BLOCK - 1) // POINT_BLOCK):
-            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n_p)):
+            for p in range(blk * POINT_BLOCK, ti.min((blk + 1) * POINT_BLOCK, n)):
                 self._point_fused(p, step, m, ph)
+
+    # ----- private path: a scatter pass per chunk of points into the chunk's own grid -----
+    @ti.func
+    def _chunk_loop(self, n_p, step, m: ti.template(), ph: ti.template()):
+        n = ti.static(self.state.n_points)
+        for t in range(self._n_chunks * ti.min(n_p, 1)):  # one chunk per thread (none on compile)
+            for p in range(t * self._chunk, ti.min((t + 1) * self._chunk, n)):
+                self._point_fused(p, step, m, ph)
+
+    @ti.func
+    def _gather_chunks(self, n_x, ph: ti.template()):
+        """Add the chunks' grids into the shared one over the box each touched, chunk after
+        chunk (a fixed order: the sum does not depend on the thread schedule), clearing them
+        for the next scatter."""
+        s = self.state
+        S = ti.static(self._S)
+        for t in ti.static(range(self._n_chunks)):
+            for i, j in ti.ndrange((self._box[t][0], ti.min(self._box[t][2] + S, n_x)),
+                                   (self._box[t][1], self._box[t][3] + S)):
+                I = ti.Vector([i, j])
+                if ti.static(ph.mass):
+                    s.m_i[I] = s.m_i[I] + self._pm[t, I]
+                    self._pm[t, I] = 0.0
+                if ti.static(ph.momentum):
+                    s.mv_i[I] = s.mv_i[I] + self._pmv[t, I]
+                    self._pmv[t, I] = ti.Vector.zero(float, DIM)
+                if ti.static(ph.force):
+                    s.f_i[I] = s.f_i[I] + self._pf[t, I]
+                    self._pf[t, I] = ti.Vector.zero(float, DIM)
+                if ti.static(ph.dilatation):
+                    self._theta_i[I] = self._theta_i[I] + self._pth[t, I]
+                    self._pth[t, I] = 0.0
+                    if ti.static(self._cell_patch):
+                        self._wc_i[I] = self._wc_i[I] + self._pwc[t, I]
+                        self._pwc[t, I] = 0.0
+        for t in range(self._n_chunks):
+            self._box[t] = ti.Vector([self._nodes[0], self._nodes[1], -1, -1])
 
     # ----- coloured path: points binned by stencil, bins S apart share no node -----
     @ti.func
@@ -1113,13 +1224,21 @@ class Solver:
             if ti.static(ph.dilatation and not self._cell_patch):
                 self._theta_i[I] = self._theta_i[I] + dth[q]
 
+    def _bin_pass(self, n_x: int, step: int, m, ph: Pass) -> None:
+        """The S x S colours of a scatter pass, one launch each (the colour is an argument:
+        one compiled kernel rather than S x S unrolled copies)."""
+        S = m.basis.stencil
+        for ox in range(S):
+            for oy in range(S):
+                self._colour_pass(n_x, step, ox, oy, m, ph)
+
     @ti.kernel
-    def _bin_pass(self, n_x: ti.i32, step: ti.i32, m: ti.template(), ph: ti.template()):
+    def _colour_pass(self, n_x: ti.i32, step: ti.i32, ox: ti.i32, oy: ti.i32, m: ti.template(),
+                     ph: ti.template()):
         S = ti.static(m.basis.stencil)
         nbx, nby = ti.static(self._nbins)
-        for ox, oy in ti.static(ti.ndrange(S, S)):
-            for i, j in ti.ndrange((ti.min(n_x, nbx) - ox + S - 1) // S, (nby - oy + S - 1) // S):
-                self._bin_transfer(S * i + ox, S * j + oy, step, m, ph)
+        for i, j in ti.ndrange((ti.min(n_x, nbx) - ox + S - 1) // S, (nby - oy + S - 1) // S):
+            self._bin_transfer(S * i + ox, S * j + oy, step, m, ph)
 
     @ti.kernel
     def _measure(self):
