@@ -36,6 +36,7 @@ from .io.movie import DEFAULT_FPS, MOVIE_FIELDS, MOVIE_FORMATS, MovieError, chec
 from .method import AXES, Method, MethodError, method_from_axes, parse_method
 from .method.plugins import PluginError, load_entry_points, load_plugin
 from .parallel import ParallelError, check_workers, close_client, connect
+from .problems.kernel_paths import KERNEL_PATHS, force_path
 from .problems.registry import SCENARIOS, check_method
 from .runtime import ARCHES, init_taichi
 from .startup import STARTUP_SIGNALS, _hold_startup_signal
@@ -129,6 +130,10 @@ def _add_backend(p: argparse.ArgumentParser) -> None:
                    help="CPU threads (default: the CPUs this process may use, from its affinity)")
     p.add_argument("--deterministic", action="store_true",
                    help="one CPU thread: bitwise repeatable parallel kernels")
+    p.add_argument("--path", choices=KERNEL_PATHS, default="auto",
+                   help="kernel path: auto (default: measured once per basis, thread count and "
+                        "size, then cached), fused (serial, many steps per launch), private "
+                        "(a grid per thread), scatter (atomic adds), coloured (binned points)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
 
@@ -349,6 +354,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
+    force_path(getattr(args, "path", "auto"))
     threads = getattr(args, "threads", None)
     if threads is not None and threads < 1:
         return _fail(f"--threads {threads} is out of range: must be an integer >= 1")

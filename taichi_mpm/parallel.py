@@ -41,6 +41,7 @@ import taichi as ti
 
 from .engine.cpus import available_cpus
 from .method.plugins import load_plugin, loaded_files
+from .problems.kernel_paths import force_path, forced_path
 from .progress import CaseProgress
 from .runtime import init_taichi
 
@@ -75,6 +76,7 @@ class Runtime:
     precision: str = "f64"
     fast_compile: bool = False
     plugins: tuple[str, ...] = ()
+    kernel_path: str = "auto"  # --path, forced in every worker as in the calling process
 
     @classmethod
     def current(cls) -> "Runtime":
@@ -82,13 +84,15 @@ class Runtime:
         cfg = ti.lang.impl.current_cfg()
         arch = str(cfg.arch).split(".")[-1]
         arch = "cpu" if arch in ("x64", "arm64") else arch
+        forced = forced_path()
         return cls(arch, "f64" if cfg.default_fp == ti.f64 else "f32",
-                   not cfg.advanced_optimization, loaded_files())
+                   not cfg.advanced_optimization, loaded_files(), "auto" if forced is None else forced.value)
 
     def ensure(self, threads: int | None = 1) -> None:
         """Initialise Taichi as described (unless it already runs so) and load the plugins.
         ``threads=None`` keeps the thread count of an initialised runtime (in-process)."""
         init_taichi(self.arch, self.precision, fast_compile=self.fast_compile, threads=threads)
+        force_path(self.kernel_path)
         for path in self.plugins:
             load_plugin(path)
 

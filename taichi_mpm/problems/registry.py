@@ -20,7 +20,7 @@ from ..engine.solver import KernelPath, Solver
 from ..engine.state import GridSpec, State
 from ..method import Method
 from ..method.integration import Integration
-from . import cook, disks, large_deflection, manufactured  # manufactured also registers the fields of its problems
+from . import cook, disks, kernel_paths, large_deflection, manufactured  # manufactured also registers the fields of its problems
 from .expression import Expression
 from .loads import FormulaLoad, FormulaRamp, GravityRamp
 from .problem import Scenario
@@ -242,6 +242,9 @@ def build_solver(config: Config, method: Method | Integration | None = None, pat
         if setup.tractions:
             ramp = FormulaRamp(setup.traction_ramp)
         holds = setup.holds(config, points["x0"])
+    if path is None:
+        path = kernel_paths.choose(method.basis.label, len(points["x0"]),
+                                   lambda n, p: build_solver(calibration_config(n, method), Method(basis=method.basis), p))
     state = State(len(points["x0"]), grid)
     # the solver declares its fields before state.load launches the first kernel, so the model
     # and its solver share one SNode tree (see State)
@@ -249,6 +252,16 @@ def build_solver(config: Config, method: Method | Integration | None = None, pat
                     **({"holds": holds} if holds else {}))
     state.load(points, free)
     return solver
+
+
+def calibration_config(n_points: int, method: Method) -> Config:
+    """The problem the kernel paths are timed on (:mod:`.kernel_paths`): the paper's elastic
+    cantilever refined to about ``n_points`` points (256 at h = 0.5 m), under the kinematics
+    the basis needs."""
+    config = SCENARIOS["cantilever-elastic"].config.replace(cell_size=8.0 / math.sqrt(max(n_points, 1)))
+    if getattr(method.basis, "deformed_domain", False):
+        config = config.replace(kinematics=Kinematics.FINITE)
+    return config
 
 
 def body_force(config: Config):
