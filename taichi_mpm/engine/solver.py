@@ -251,16 +251,17 @@ class Solver:
         self._n_cells = self._nbins[0] * self._nbins[1]
         self._bin_in_update = self.path is KernelPath.COLOURED
         self._private = self.path is KernelPath.PRIVATE
-        if self._private:  # one grid per chunk of points, and the box of nodes it touched
+        if self._private:  # a grid per chunk of points after the first, and the box it touched
             threads = ti.lang.impl.current_cfg().cpu_max_num_threads
             self._n_chunks = max(1, min(threads, available_cpus(), state.n_points))
             self._chunk = max(1, -(-state.n_points // self._n_chunks))
-            shape = (self._n_chunks, nx, ny)
+            self._n_private = max(1, self._n_chunks - 1)  # (chunk 0 adds into the shared grid)
+            shape = (self._n_private, nx, ny)
             self._pm = ti.field(float, shape)
             self._pmv = ti.Vector.field(DIM, float, shape)
             self._pf = ti.Vector.field(DIM, float, shape)
-            self._box = ti.Vector.field(2 * DIM, ti.i32, self._n_chunks)  # first nodes: lo, hi
-            self._box.from_numpy(np.array([[nx, ny, -1, -1]] * self._n_chunks, dtype=np.int32))
+            self._box = ti.Vector.field(2 * DIM, ti.i32, self._n_private)  # first nodes: lo, hi
+            self._box.from_numpy(np.array([[nx, ny, -1, -1]] * self._n_private, dtype=np.int32))
         if self._bin_in_update:
             self._cell_count = ti.field(ti.i32, self._n_cells)  # points per bin
             self._cell_start = ti.field(ti.i32, self._n_cells + 1)  # first slot of each bin
@@ -278,8 +279,8 @@ class Solver:
             self._theta_i = ti.field(float, (nx, ny))  # sum N M theta, then / m_i
             self._cell_patch = dilatation_patch(method) == "cell"
             if self._private:
-                self._pth = ti.field(float, (self._n_chunks, nx, ny))
-                self._pwc = ti.field(float, (self._n_chunks, nx, ny))
+                self._pth = ti.field(float, (self._n_private, nx, ny))
+                self._pwc = ti.field(float, (self._n_private, nx, ny))
             self._total = method.integration.dilatation_total
             if self._cell_patch:  # theta_i of node i is then that of the cell above-right of it
                 self._wc_i = ti.field(float, (nx, ny))  # sum V_p of the cell's points
@@ -613,11 +614,12 @@ class Solver:
             b = self._body_force(p, step)
             fe = self._traction_force(p, step)
         M, V, sig, v, C = self._point_data(p, m, ph)
-        if ti.static(self._private):  # the chunk's box of stencil first nodes
-            t = p // self._chunk
-            box = self._box[t]
-            self._box[t] = ti.Vector([ti.min(box[0], base[0]), ti.min(box[1], base[1]),
-                                      ti.max(box[2], base[0]), ti.max(box[3], base[1])])
+        if ti.static(self._private):  # the box of stencil first nodes of a private grid
+            t = p // self._chunk - 1
+            if t >= 0:
+                box = self._box[t]
+                self._box[t] = ti.Vector([ti.min(box[0], base[0]), ti.min(box[1], base[1]),
+                                          ti.max(box[2], base[0]), ti.max(box[3], base[1])])
         for a, c in ti.static(ti.ndrange(S, S)):
             I = base + ti.Vector([a, c])
             dm, df, dmv = self._contribution(M, V, sig, v, C, W, I, X, a, c, b, fe, m, ph)
@@ -637,17 +639,29 @@ class Solver:
 
     @ti.func
     def _deposit(self, p, I, dm, df, dmv, NM, ph: ti.template()):
-        """The private path: point p's contribution to node I, added (plainly: no other thread
-        writes this chunk's grid) into the grid of p's chunk."""
-        t = p // self._chunk
-        if ti.static(ph.mass):
-            self._pm[t, I] = self._pm[t, I] + dm
-        if ti.static(ph.momentum):
-            self._pmv[t, I] = self._pmv[t, I] + dmv
-        if ti.static(ph.force):
-            self._pf[t, I] = self._pf[t, I] + df
-        if ti.static(ph.dilatation and not self._cell_patch):
-            self._pth[t, I] = self._pth[t, I] + NM * self._inc_p[p][4]
+        """The private path: point p's contribution to node I, added plainly (no other thread
+        writes there) into the shared grid for the first chunk, the chunk's own grid for the
+        others (the same sums as if the first chunk had a grid of its own, added first)."""
+        s = self.state
+        t = p // self._chunk - 1
+        if t < 0:
+            if ti.static(ph.mass):
+                s.m_i[I] = s.m_i[I] + dm
+            if ti.static(ph.momentum):
+                s.mv_i[I] = s.mv_i[I] + dmv
+            if ti.static(ph.force):
+                s.f_i[I] = s.f_i[I] + df
+            if ti.static(ph.dilatation and not self._cell_patch):
+                self._theta_i[I] = self._theta_i[I] + NM * self._inc_p[p][4]
+        else:
+            if ti.static(ph.mass):
+                self._pm[t, I] = self._pm[t, I] + dm
+            if ti.static(ph.momentum):
+                self._pmv[t, I] = self._pmv[t, I] + dmv
+            if ti.static(ph.force):
+                self._pf[t, I] = self._pf[t, I] + df
+            if ti.static(ph.dilatation and not self._cell_patch):
+                self._pth[t, I] = self._pth[t, I] + NM * self._inc_p[p][4]
 
     # ----- node passes -----
     @ti.func
@@ -958,9 +972,13 @@ class Solver:
         c = self._cell_of(X)
         V = self.state.V_p[p]
         if ti.static(self._private):
-            t = p // self._chunk
-            self._pth[t, c] = self._pth[t, c] + V * self._inc_p[p][4]
-            self._pwc[t, c] = self._pwc[t, c] + V
+            t = p // self._chunk - 1
+            if t < 0:
+                self._theta_i[c] = self._theta_i[c] + V * self._inc_p[p][4]
+                self._wc_i[c] = self._wc_i[c] + V
+            else:
+                self._pth[t, c] = self._pth[t, c] + V * self._inc_p[p][4]
+                self._pwc[t, c] = self._pwc[t, c] + V
         else:
             self._theta_i[c] += V * self._inc_p[p][4]
             self._wc_i[c] += V
@@ -1120,7 +1138,7 @@ class Solver:
         for the next scatter."""
         s = self.state
         S = ti.static(self._S)
-        for t in ti.static(range(self._n_chunks)):
+        for t in ti.static(range(self._n_chunks - 1)):
             for i, j in ti.ndrange((self._box[t][0], ti.min(self._box[t][2] + S, n_x)),
                                    (self._box[t][1], self._box[t][3] + S)):
                 I = ti.Vector([i, j])
@@ -1139,7 +1157,7 @@ class Solver:
                     if ti.static(self._cell_patch):
                         self._wc_i[I] = self._wc_i[I] + self._pwc[t, I]
                         self._pwc[t, I] = 0.0
-        for t in range(self._n_chunks):
+        for t in range(self._n_chunks - 1):
             self._box[t] = ti.Vector([self._nodes[0], self._nodes[1], -1, -1])
 
     # ----- coloured path: points binned by stencil, bins S apart share no node -----
