@@ -96,7 +96,7 @@ def test_tlmpm_kernel_paths_agree(label):
         s.advance(300)
     a = solvers[KernelPath.FUSED].snapshot()
     assert np.abs(a.jacobian - 1).max() > 1e-5  # it deformed (APIC filters the noise most)
-    for p in (KernelPath.SCATTER, KernelPath.COLOURED):
+    for p in (KernelPath.SCATTER, KernelPath.COLOURED, KernelPath.PRIVATE):
         b = solvers[p].snapshot()
         # the same arithmetic, nodal sums in another order: round-off relative to the scales
         np.testing.assert_allclose(b.stress, a.stress, rtol=0, atol=1e-9 * np.abs(a.stress).max())
