@@ -8,7 +8,7 @@ package chooses by default, and the cold compile time of every basis and path.
 Each (thread count, basis, size) runs in a fresh worker process (the thread count is fixed per
 process) with its own empty kernel-path cache, so the default path is chosen by the package's
 calibration there and then (its time is reported). In the worker, every path is built on the
-paper's elastic cantilever refined to the size (``problems.registry.calibration_config``: 256
+paper's elastic cantilever refined to the size (the calibration's problem: 256
 points at h = 0.5 m, 2 x 2 points per cell, MUSL, FLIP, standard integration, f64), compiled,
 and timed: point-updates per second, median of ``--repeats`` launches of about 0.3 s each.
 Speed-ups are ratios of medians measured in the same run: the default path on T threads over
@@ -31,7 +31,9 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+# the checkout measured (TAICHI_MPM_BENCH_ROOT: e.g. a `git archive` export of an older commit,
+# for the one-thread "before" of the same run)
+ROOT = Path(os.environ.get("TAICHI_MPM_BENCH_ROOT", HERE.parent)).resolve()
 BASES = ("linear", "gimp", "bspline2", "bspline3")
 PATHS = ("fused", "private", "scatter", "coloured")
 SIZES = (262144, 1048576)
@@ -45,6 +47,14 @@ def _init(threads: int, offline_cache: bool = True):
     ti.init(arch=ti.cpu, default_fp=ti.f64, log_level=ti.WARN, cpu_max_num_threads=threads,
             offline_cache=offline_cache)
     return ti
+
+
+def beam(n_points: int):
+    """The paper's elastic cantilever refined to about ``n_points`` points (256 at h = 0.5 m;
+    the problem the package's calibration times, problems.registry.calibration_config)."""
+    from taichi_mpm import get_scenario
+
+    return get_scenario("cantilever-elastic").config.replace(cell_size=8.0 / n_points ** 0.5)
 
 
 def _rate(solver, repeats: int, target_s: float) -> dict:
@@ -69,11 +79,11 @@ def worker_throughput(threads: int, basis: str, n_points: int, paths: list[str],
     from taichi_mpm import build_solver
     from taichi_mpm.engine.solver import KernelPath
     from taichi_mpm.method import Method, parse_method
-    from taichi_mpm.problems.registry import calibration_config
 
     method = parse_method(basis)
-    cfg = calibration_config(n_points, method)
-    out = {"threads": threads, "basis": basis, "paths": {}}
+    cfg = beam(n_points)
+    out = {"threads": threads, "basis": basis, "paths": {}, "root": str(ROOT)}
+    paths = [p for p in paths if p in {k.value for k in KernelPath}]  # an older checkout has fewer
     for name in paths:
         solver = build_solver(cfg, Method(basis=method.basis), path=KernelPath(name))
         start = time.perf_counter()
@@ -98,10 +108,9 @@ def worker_compile(threads: int, basis: str, path: str) -> dict:
     from taichi_mpm import build_solver
     from taichi_mpm.engine.solver import KernelPath
     from taichi_mpm.method import Method, parse_method
-    from taichi_mpm.problems.registry import calibration_config
 
     method = parse_method(basis)
-    solver = build_solver(calibration_config(256, method), Method(basis=method.basis), path=KernelPath(path))
+    solver = build_solver(beam(256), Method(basis=method.basis), path=KernelPath(path))
     start = time.perf_counter()
     solver.compile()
     return {"threads": threads, "basis": basis, "path": path, "compile_s": time.perf_counter() - start}

@@ -24,20 +24,25 @@ diss_p += V_p sigma_new : (deps - C^-1 dsigma) (plastic dissipation), so that
 kinetic + strain + dissipation - body-force work is the balance error.
 
 Every pass is a ``@ti.func`` of one point or one node, and the transfers to the grid are
-written once as the contribution of one point to one node. Three kernel paths
+written once as the contribution of one point to one node. Four kernel paths
 (:class:`KernelPath`) run the same plan:
 
 - ``FUSED``: many steps inside one kernel launch with serial loops, the CPU default on one
   thread and up to 65,536 points (launch costs would dominate small problems);
-- ``SCATTER``: one parallel kernel per pass, points scatter to nodes with atomic adds (the
-  straightforward MPM; the right choice on a GPU);
+- ``SCATTER``: one launch per step, a parallel loop per pass, points scatter to nodes with
+  atomic adds (the straightforward MPM; the right choice on a GPU);
 - ``COLOURED``: points binned by their stencil's first node every step (a counting sort), and
   transfers to the grid bin by bin in S x S colours (bins S apart share no node, S the stencil
   width), so the transfers need no floating-point atomics and each point is visited once; the
   colour is a kernel argument, so one kernel serves the S x S launches and compiles once;
-- ``PRIVATE``: the points split into one contiguous chunk per thread; each chunk scatters with
-  plain adds into a grid of its own, and a node pass adds the chunks' grids into the shared one
-  in a fixed order (no atomics, points visited in memory order as on the fused path).
+- ``PRIVATE``: one launch per step; the points split into one contiguous chunk per thread;
+  each chunk scatters with plain adds, the first into the shared grid, the others into grids of
+  their own, which a node loop then adds in over the box each touched, in a fixed order (no
+  atomics, points visited in memory order as on the fused path, results independent of the
+  thread schedule for a given thread count).
+
+Which path runs by default is measured, not ruled (:mod:`taichi_mpm.problems.kernel_paths`);
+:func:`default_path` is the fallback of a solver built directly.
 """
 
 import enum
@@ -75,13 +80,10 @@ class KernelPath(enum.Enum):
 
 
 def default_path(n_points: int, stencil: int = 2) -> KernelPath:
-    """On the CPU: FUSED on one thread, up to FUSED_MAX_POINTS, and for every stencil wider than
-    linear; else COLOURED. On a GPU: SCATTER (hardware atomics, thousands of threads).
-
-    Measured (benchmarks/README.md): on one thread the fused kernel is the fastest or within the
-    spread for every basis up to 1M points; with two threads the coloured path won only for the
-    linear basis and only on an unloaded machine, and for the wider stencils its kernels take
-    from half a minute (bspline2) to three minutes (bspline3) to compile."""
+    """The path of a solver built directly (``build_solver`` measures instead,
+    :mod:`taichi_mpm.problems.kernel_paths`). On the CPU: FUSED on one thread, up to
+    FUSED_MAX_POINTS, and for every stencil wider than linear; else COLOURED. On a GPU: SCATTER
+    (hardware atomics, thousands of threads)."""
     cfg = ti.lang.impl.current_cfg()
     if cfg.arch not in (ti.x64, ti.arm64):
         return KernelPath.SCATTER
