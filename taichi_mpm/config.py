@@ -469,10 +469,11 @@ def with_overrides(base: Config, overrides: dict[str, object]) -> Config:
     own = base.setup.own_parameters()
     for name in changes:
         if name in PROBLEM_PARAMETERS and name not in own:
-            mine = ", ".join(p for p in PROBLEM_PARAMETERS if p in own) or "none"
-            raise ConfigError(f"parameter '{name}' does not apply to this problem: of the "
-                              f"problem parameters it reads only {mine} (a setup as data names "
-                              "its own in setup.parameters)")
+            mine = ", ".join(p for p in PROBLEM_PARAMETERS if p in own)
+            reads = (f"of the problem parameters it reads only {mine}" if mine else
+                     f"it reads none of the problem parameters ({', '.join(PROBLEM_PARAMETERS)})")
+            raise ConfigError(f"parameter '{name}' does not apply to this problem: {reads} (a "
+                              "setup as data names its own in setup.parameters)")
     if changes.get("material") is Material.ELASTIC and "yield_stress" not in changes:
         changes["yield_stress"] = math.inf
     return base.replace(**changes)
