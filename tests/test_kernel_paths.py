@@ -1,6 +1,8 @@
 """The kernel path: forced with --path (every command that runs cases, every Dask worker),
 otherwise chosen by a measured calibration cached on disk (problems/kernel_paths.py)."""
 import json
+import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -39,6 +41,35 @@ def calibrating(monkeypatch, tmp_path):
     return built, build, tmp_path / kernel_paths.FILE
 
 
+class FakeSolver:
+    """Steps that take a known time: private twice as fast as the others."""
+
+    def __init__(self, path):
+        self.path = path
+        self.state = SimpleNamespace(n_points=1000)
+        self.per_step = 1e-4 if path is KernelPath.PRIVATE else 2e-4
+
+    def compile(self):
+        pass
+
+    def advance(self, n):
+        time.sleep(n * self.per_step)
+
+    def sync(self):
+        pass
+
+
+@pytest.fixture
+def fake(calibrating):
+    built, _, cache = calibrating
+
+    def build(n, path):
+        built.append(path)
+        return FakeSolver(path)
+
+    return built, build, cache
+
+
 def test_the_papers_problem_runs_fused_without_a_calibration():
     solver = build_solver(get_scenario("cantilever-plastic").config, parse_method("selective"))
     assert solver.path is KernelPath.FUSED  # 256 points: below CALIBRATE_MIN_POINTS
@@ -63,8 +94,16 @@ def test_calibration_measures_every_candidate_once_and_caches_the_fastest(calibr
     assert len(built) == len(kernel_paths.CANDIDATES)
 
 
-def test_a_corrupt_cache_is_measured_again_and_rewritten(calibrating, caplog):
-    built, build, cache = calibrating
+def test_the_fastest_candidate_is_chosen(fake):
+    built, build, cache = fake
+    assert kernel_paths.choose("bspline2", 300, build) is KernelPath.PRIVATE
+    rates = json.loads(cache.read_text())["paths"][kernel_paths.cache_key("bspline2", 300)]["point_updates_per_s"]
+    # 1000 points per 1e-4 s: 1e7 point-updates/s at most (sleep only ever overshoots)
+    assert 5e6 < rates["private"] <= 1e7 and 2.5e6 < rates["fused"] <= 5e6
+
+
+def test_a_corrupt_cache_is_measured_again_and_rewritten(fake, caplog):
+    built, build, cache = fake
     cache.write_text("{not json")
     chosen = kernel_paths.choose("linear", 300, build)
     assert len(built) == len(kernel_paths.CANDIDATES)
@@ -72,8 +111,8 @@ def test_a_corrupt_cache_is_measured_again_and_rewritten(calibrating, caplog):
     assert json.loads(cache.read_text())["paths"][kernel_paths.cache_key("linear", 300)]["path"] == chosen.value
 
 
-def test_an_unwritable_cache_folder_costs_only_the_measurement(calibrating, monkeypatch, tmp_path):
-    built, build, _ = calibrating
+def test_an_unwritable_cache_folder_costs_only_the_measurement(fake, monkeypatch, tmp_path):
+    built, build, _ = fake
     blocker = tmp_path / "file"
     blocker.write_text("")
     monkeypatch.setenv("TAICHI_MPM_CACHE_DIR", str(blocker / "sub"))  # a folder under a file
