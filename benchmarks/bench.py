@@ -46,7 +46,7 @@ SCHEMES = ("standard", "selective", "selective-consistent", "bbar", "selective-b
 BASES = ("linear", "gimp", "bspline2", "bspline3")
 UPDATES = ("musl", "musl-unremapped", "usl", "usf")
 TRANSFERS = ("flip", "pic", "blend", "apic")
-PATHS = ("fused", "scatter", "coloured")
+PATHS = ("fused", "scatter", "coloured", "private")
 FULL_CELLS = (128, 256)  # cells through the depth; N = 16 n^2 points: 262,144 and 1,048,576
 QUICK_CELLS = (16,)  # 4096 points
 PAPER_TARGET_S = 0.25
@@ -110,7 +110,7 @@ def worker_throughput(threads: int, cells: int, basis: str, paths: list[str], re
     from reference_bases import from_config
 
     from taichi_mpm import build_solver, parse_method
-    from taichi_mpm.engine.solver import KernelPath, default_path
+    from taichi_mpm.engine.solver import KernelPath
 
     cfg = beam_config(cells)
     method = parse_method(f"{basis}+standard")
@@ -136,7 +136,9 @@ def worker_throughput(threads: int, cells: int, basis: str, paths: list[str], re
 
     n_ref, times_ref = _timed_steps(ref_steps, ti.sync, target_s, repeats)
     out["n_points"] = npts
-    out["default_path"] = default_path(npts, method.basis.stencil).value
+    with tempfile.TemporaryDirectory() as cache:  # the package's own choice, measured afresh
+        os.environ["TAICHI_MPM_CACHE_DIR"] = cache
+        out["default_path"] = build_solver(cfg, method).path.value
     out["reference"] = {"steps": n_ref, "times_s": times_ref, "compile_and_step_s": compile_s,
                         "updates_per_s": [npts * n_ref / t for t in times_ref]}
     return out
@@ -399,8 +401,7 @@ def main() -> int:
     result["throughput"] = []
     for basis in BASES:
         for cells in cells_list:
-            # quick: the coloured path's compile alone takes 40-80 s for the 3x3 and 4x4 bases
-            paths = [p for p in PATHS if not (quick and p == "coloured" and basis != "linear")]
+            paths = list(PATHS)
             log(f"  1 thread, {basis}, N={16 * cells * cells}")
             result["throughput"].append(run_worker("throughput", threads=1, cells=cells, basis=basis,
                                                    paths=paths, repeats=3, target_s=target_s))
@@ -410,8 +411,7 @@ def main() -> int:
         cells = cells_list[0]
         log(f"  2 threads, {basis}, N={16 * cells * cells}")
         result["throughput"].append(run_worker("throughput", threads=2, cells=cells, basis=basis,
-                                               paths=["fused", "coloured"], repeats=3,
-                                               target_s=target_s))
+                                               paths=list(PATHS), repeats=3, target_s=target_s))
     log("paper problem ...")
     methods = paper_methods(quick)
     result["paper"] = {"precision": "f64", "results": []}
@@ -495,12 +495,14 @@ def markdown(r: dict) -> str:
     two = [b for b in r["throughput"] if b["threads"] == 2]
     lines += ["", "## Throughput, 1 thread (million point-updates per second; median, min-max over 3 repeats)", "",
               "Plastic cantilever scaled up (h = 0.5 m, 2x2 points per cell, N = 16 n^2), MUSL, FLIP, "
-              "standard integration, f64. `fused`: serial multi-step kernel; `scatter`: one parallel "
-              "kernel per pass, atomic adds; `coloured`: binned by stencil, S x S colours, no float "
-              "atomics; reference: `reference_bases.py`, same worker. Ratios against the reference.", "",
-              "| basis | points | fused | scatter | coloured | reference | default path | default / ref. "
+              "standard integration, f64. `fused`: serial multi-step kernel; `scatter`: one launch "
+              "per step, atomic adds; `coloured`: binned by stencil, S x S colours, no float "
+              "atomics; `private`: a grid per thread, gathered; reference: `reference_bases.py`, "
+              "same worker. Ratios against the reference. Default path: the package's measured "
+              "choice (problems/kernel_paths.py).", "",
+              "| basis | points | fused | scatter | coloured | private | reference | default path | default / ref. "
               "| fastest path | fastest / ref. |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for b in one:
         cells = []
         for p in PATHS:
@@ -519,12 +521,15 @@ def markdown(r: dict) -> str:
                      f"{med(b['paths'][best]['updates_per_s']) / 1e6 / rmed:.2f} |")
     if two:
         lines += ["", "## Throughput, 2 threads (the second vCPU is shared: read the spreads)", "",
-                  "| basis | points | fused | coloured | reference | default path | default / ref. "
+                  "| basis | points | " + " | ".join(PATHS) + " | reference | default path | default / ref. "
                   "| fastest path | fastest / ref. |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "|" + "---|" * (len(PATHS) + 7)]
         for b in two:
             cells = []
-            for p in ("fused", "coloured"):
+            for p in PATHS:
+                if p not in b["paths"]:
+                    cells.append("-")
+                    continue
                 u = _mups(b["paths"][p]["updates_per_s"])
                 cells.append(f"{med(u):.2f} ({spread(u)})")
             ru = _mups(b["reference"]["updates_per_s"])
@@ -535,8 +540,8 @@ def markdown(r: dict) -> str:
                          f"{med(b['paths'][best]['updates_per_s']) / 1e6 / rmed:.2f} |")
     lines += ["", "## Compile times of the throughput kernels (s, first launch in a worker, "
               "warm or cold offline cache as found)", "",
-              "| threads | basis | points | fused | scatter | coloured | reference (compile + 1 step) |",
-              "|---|---|---|---|---|---|---|"]
+              "| threads | basis | points | " + " | ".join(PATHS) + " | reference (compile + 1 step) |",
+              "|" + "---|" * (len(PATHS) + 4)]
     for b in r["throughput"]:
         cells = [f"{b['paths'][p]['compile_s']:.1f}" if p in b["paths"] else "-" for p in PATHS]
         lines.append(f"| {b['threads']} | {b['basis']} | {b['n_points']} | " + " | ".join(cells)
@@ -608,9 +613,9 @@ def scaling_plot(r: dict, path: Path) -> None:
     groups = sorted(set(groups))
     fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 4.2), layout="constrained",
                              dpi=110, squeeze=False, sharey=True)
-    colours = {"fused": "tab:blue", "scatter": "tab:green", "coloured": "tab:orange",
+    colours = {"fused": "tab:blue", "scatter": "tab:green", "coloured": "tab:orange", "private": "tab:red",
                "reference": "tab:gray"}
-    width = 0.2
+    width = 0.16
     for ax, (threads, npts) in zip(axes[0], groups):
         blocks = {b["basis"]: b for b in r["throughput"] if (b["threads"], b["n_points"]) == (threads, npts)}
         names = [b for b in BASES if b in blocks]
@@ -622,7 +627,7 @@ def scaling_plot(r: dict, path: Path) -> None:
                 if rec is None:
                     continue
                 u = _mups(rec["updates_per_s"])
-                xs.append(i + (k - 1.5) * width)
+                xs.append(i + (k - 2) * width)
                 ys.append(med(u))
                 lo.append(med(u) - min(u))
                 hi.append(max(u) - med(u))
