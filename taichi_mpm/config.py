@@ -11,6 +11,7 @@ import dataclasses
 import difflib
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 
@@ -52,6 +53,31 @@ class Material(enum.Enum):
     ELASTIC = "elastic"  # Hooke's law (hypo-elastic, Jaumann rate, under finite kinematics)
     VON_MISES = "von-mises"  # elastic-perfectly plastic, yield stress ``yield_stress``
     NEO_HOOKEAN = "neo-hookean"  # sigma = (mu (F F^T - I) + lambda ln J I) / J; finite only
+
+
+# what a plugin's material member says of a configuration (its one-line ConfigError text, or
+# None): filled by add_material, read by Config._validate
+_MATERIAL_CHECKS: dict[Material, Callable[["Config"], str | None]] = {}
+
+
+def add_material(label: str, check: Callable[["Config"], str | None]) -> Material:
+    """A new :class:`Material` value ``label`` for a material member registered from a plugin
+    (:mod:`taichi_mpm.material`): ``Material(label)``, ``--set material=label`` and the
+    configuration files then name it like the built-in values, and ``check(config)`` (None or
+    the text of a one-line :class:`ConfigError`) validates every configuration that uses it.
+
+    The enum grows in place the way ``enum`` itself fills it (the name, value and ordered-names
+    tables of CPython 3.11-3.13); the built-in values are fixed."""
+    if label in Material._value2member_map_:
+        raise ValueError(f"material '{label}' is already a value of parameter 'material'")
+    member = object.__new__(Material)
+    member._name_ = label.upper().replace("-", "_")
+    member._value_ = label
+    Material._member_map_[member._name_] = member
+    Material._member_names_.append(member._name_)
+    Material._value2member_map_[label] = member
+    _MATERIAL_CHECKS[member] = check
+    return member
 
 
 class WallTreatment(enum.Enum):
@@ -159,6 +185,11 @@ class Config:
             if self.plane is Plane.STRESS:
                 raise ConfigError("parameter 'plane' = 'stress' is not supported with material "
                                   "'neo-hookean': must be 'strain'")
+        check = _MATERIAL_CHECKS.get(self.material)
+        if check is not None:  # a plugin's material (add_material)
+            why = check(self)
+            if why:
+                raise ConfigError(why)
         if not (1 <= self.points_per_cell <= 8):
             raise ConfigError(f"parameter 'points_per_cell' = {self.points_per_cell!r} is out of "
                               "range: must be an integer in [1, 8]")

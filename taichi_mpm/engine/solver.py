@@ -11,7 +11,7 @@ Damkilde (NSCM-22, 2009), Eqs. 2-4, for node i and point p:
 4. remap: m_i v_i = sum_p N_ip M_p v_p, zero on fixed dofs
 5. strain increment: deps_p = dt/2 sum_i (G_ip (x) v_i + v_i (x) G_ip); the integration rule
    may take parts of it from the reduced gradient G_ic (the integration axis)
-6. stress update by the material (:mod:`taichi_mpm.material.laws`)
+6. stress update by the material (a member of :mod:`taichi_mpm.material`)
 7. x_p += dt sum_i N_ip v_i and V_p *= 1 + tr deps_p
 
 N_ip, G_ip come from the basis axis (any stencil width); walls fold the basis
@@ -42,13 +42,12 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from ..config import Config, Material, Plane
+from ..config import Config
 from ..method import Method
 from ..method.basis import NO_WALL, tabulate_blocks
 from ..method.integration import dilatation_patch
 from ..method.walls import wall_blocks
-from ..material.laws import (compliance, contract, elastic_increment, neo_hookean, neo_hookean_energy,
-                             plane_stress_return, radial_return, rotate_stress)
+from ..material import material_of
 from .cpus import available_cpus
 from .state import DIM, Snapshot, State
 
@@ -276,13 +275,9 @@ class Solver:
         self._lhat = 0.5 / config.points_per_cell  # GIMP half-width, cells
         fraction = method.transfer.flip_fraction
         self._flip = config.flip_fraction if fraction is None else fraction
-        self._lam = config.lame_lambda
-        self._mu = config.shear_modulus
-        self._plane_strain = config.plane is Plane.STRAIN
-        self._plastic = config.is_plastic
-        self._sigma_0 = config.yield_stress if config.is_plastic else 0.0
+        # the constitutive member with this run's constants, read with ti.static (material/)
+        self._material = material_of(config)
         self._finite = config.is_finite_strain
-        self._neo_hookean = config.material is Material.NEO_HOOKEAN
         # the material clamp: boxes of reference positions whose points are held, each
         # ((1 free / 0 held per dof), ((lo, hi) of X), ((lo, hi) of Y)), bounds may be infinite
         self._holds = tuple(holds)
@@ -742,18 +737,6 @@ class Solver:
         return keep
 
     @ti.func
-    def _return_map(self, trial):
-        """Plastic corrector of an elastic trial stress (identity for an elastic material)."""
-        new = trial
-        if ti.static(self._plastic):
-            if ti.static(self._plane_strain):
-                new = radial_return(trial, self._sigma_0)
-            else:
-                new = plane_stress_return(trial, self.config.youngs_modulus,
-                                          self.config.poisson_ratio, self._mu, self._sigma_0)
-        return new
-
-    @ti.func
     def _update(self, p, base, X, W, step, m: ti.template(), strain: ti.template(),
                 move: ti.template()):
         """Strain increment and stress update (``strain``) and/or motion (``move``) of point p."""
@@ -814,8 +797,8 @@ class Solver:
                 de = ti.Vector([dL[0, 0], dL[1, 1], 0.0, 0.5 * (dL[0, 1] + dL[1, 0])])
                 s.F_p[p] = Fn
                 V = V * Fn.determinant() / Fo.determinant()  # V = J V0
-                if ti.static(not self._neo_hookean):
-                    sig = rotate_stress(sig, 0.5 * (dL[0, 1] - dL[1, 0]))
+                if ti.static(self._material.has_rate):
+                    sig = self._material.rate.rotate(sig, 0.5 * (dL[0, 1] - dL[1, 0]))
             if ti.static(self._finite and not m.update.total_lagrangian):
                 # dt L = dt D + dt W, D the rule's (symmetric) rate of deformation, W the spin
                 w = self.dt * spin
@@ -823,23 +806,22 @@ class Solver:
                 inc = ti.Matrix.identity(float, DIM) + dL
                 s.F_p[p] = inc @ s.F_p[p]
                 V = V * inc.determinant()  # V = J V0 with J = det F
-                if ti.static(not self._neo_hookean):
-                    sig = rotate_stress(sig, w)  # objective (Jaumann) rate, Hughes-Winget
+                if ti.static(self._material.has_rate):
+                    sig = self._material.rate.rotate(sig, w)  # the objective rate (Jaumann)
             trial = sig
-            if ti.static(self._neo_hookean):
-                trial = neo_hookean(s.F_p[p], self._lam, self._mu)
+            if ti.static(self._material.hyperelastic):
+                trial = self._material.from_deformation(s.F_p[p])
             else:
-                trial = sig + elastic_increment(de, self._lam, self._mu, self._plane_strain)
-            new = self._return_map(trial)
-            if ti.static(self._plastic):
+                trial = self._material.trial(sig, de)
+            new = self._material.correct(trial)
+            if ti.static(self._material.plastic):
                 yielded = (new - trial).norm_sqr() > 0.0
                 s.yield_p[p] = 1 if yielded else 0
                 if yielded:  # an elastic step dissipates nothing (skip its round-off and writes)
                     # V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
-                    d = V * contract(new, de - compliance(new - sig, self.config.youngs_modulus,
-                                                          self.config.poisson_ratio))
+                    d = self._material.dissipation(new, sig, de, V)
                     s.diss_p[p] += d
-                    s.epsp_p[p] += d / (V * self._sigma_0)
+                    s.epsp_p[p] += self._material.plastic_strain(d, V)
             s.sigma_p[p] = new
             if ti.static(self._finite):
                 s.V_p[p] = V
@@ -1129,12 +1111,7 @@ class Solver:
         for p in range(s.n_points):
             sig = s.sigma_p[p]
             self._totals[0] += 0.5 * s.M_p[p] * s.v_p[p].norm_sqr()
-            if ti.static(self._neo_hookean):  # V0 psi(F), V0 = V / J
-                F = s.F_p[p]
-                self._totals[1] += s.V_p[p] / F.determinant() * neo_hookean_energy(F, self._lam, self._mu)
-            else:
-                self._totals[1] += 0.5 * s.V_p[p] * contract(
-                    sig, compliance(sig, self.config.youngs_modulus, self.config.poisson_ratio))
+            self._totals[1] += self._material.energy(sig, s.F_p[p], s.V_p[p])
             self._totals[2] += s.wg_p[p]
             self._totals[3] += s.diss_p[p]
             self._totals[4] += s.wd_p[p]

@@ -21,20 +21,26 @@ _ALL_LABELS: dict[str, str] = {}  # label -> axis name, across every axis
 class Axis(Generic[M]):
     """Members of one axis in registration order; the first registered is the default."""
 
-    def __init__(self, name: str, noun: str | None = None) -> None:
+    def __init__(self, name: str, noun: str | None = None, method_axis: bool = True) -> None:
         self.name = name
         self.noun = noun or name  # what one member is called in messages
+        # False: a registry of members that are not part of a method string (the materials,
+        # taichi_mpm.material), whose labels are unique among themselves only
+        self.method_axis = method_axis
         self._members: dict[str, M] = {}
 
     def register(self, member: M) -> M:
         """Add ``member`` (its ``label`` must be new on every axis); returns it."""
         label = member.label  # type: ignore[attr-defined]
-        if label in _ALL_LABELS:
+        if not self.method_axis and label in self._members:
+            raise ValueError(f"{self.name} '{label}' is already registered; labels must be unique")
+        if self.method_axis and label in _ALL_LABELS:
             raise ValueError(f"{self.name} '{label}' is already a {_ALL_LABELS[label]} label; "
                              "labels must be unique across all axes")
         if "+" in label or "," in label or not label:
             raise ValueError(f"{self.name} label '{label}' must be non-empty, without '+' or ','")
-        _ALL_LABELS[label] = self.name
+        if self.method_axis:
+            _ALL_LABELS[label] = self.name
         self._members[label] = member
         return member
 

@@ -12,6 +12,16 @@ A plugin is a Python file that builds members and registers them on their axis::
     register(Integration("my-rule", "shear strain at my point", shear_strain_at_centre=True,
                          shear_force_at_centre=True, reduced_point=my_point))
 
+A material is registered the same way (``taichi_mpm.material`` adds its member type here when
+it is imported; docs/materials.md)::
+
+    from taichi_mpm.material import LinearElastic
+    from taichi_mpm.method.plugins import register
+
+    register(MyLaw("my-law", "Hooke's law with my modulus formula"))   # MyLaw(LinearElastic)
+
+and is then chosen with ``--set material=my-law``.
+
 ``taichi-mpm run|compare|study --plugin my_rule.py`` loads it before the methods are parsed, so
 ``--methods standard,my-rule,bspline2+my-rule`` works. Installed packages can instead declare
 an entry point in the group ``taichi_mpm.plugins`` (any object; importing its module registers
@@ -37,9 +47,17 @@ class PluginError(RuntimeError):
     """A plugin file could not be loaded."""
 
 
+def add_member_type(member_type: type, registry) -> None:
+    """Let :func:`register` take members of ``member_type`` (and its subclasses) into
+    ``registry`` (an object with ``register(member)``): the hook by which a room above this one
+    (:mod:`taichi_mpm.material`) makes its members registrable from a plugin."""
+    _AXIS_OF_TYPE[member_type] = registry
+
+
 def register(member):
-    """Register a :class:`Basis`, :class:`Integration`, :class:`Transfer` or :class:`Update`."""
-    axis = _AXIS_OF_TYPE.get(type(member))
+    """Register a :class:`Basis`, :class:`Integration`, :class:`Transfer` or :class:`Update`
+    (or a member of a type added with :func:`add_member_type`: a material)."""
+    axis = next((_AXIS_OF_TYPE[t] for t in type(member).__mro__ if t in _AXIS_OF_TYPE), None)
     if axis is None:
         raise TypeError(f"cannot register {member!r}: expected one of "
                         f"{', '.join(t.__name__ for t in _AXIS_OF_TYPE)}")
@@ -81,5 +99,5 @@ def load_entry_points() -> None:
             _loaded[ep.value] = ep
 
 
-__all__ = ["Basis", "Integration", "PluginError", "Transfer", "Update", "load_entry_points",
-           "load_plugin", "loaded_files", "register"]
+__all__ = ["Basis", "Integration", "PluginError", "Transfer", "Update", "add_member_type",
+           "load_entry_points", "load_plugin", "loaded_files", "register"]
