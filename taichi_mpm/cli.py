@@ -33,6 +33,7 @@ from .io.checkpoint import read_checkpoint
 from .io.comparison import PLAN_NAME, finished_summary, read_plan
 from .io.config_file import case_text
 from .io.movie import DEFAULT_FPS, MOVIE_FIELDS, MOVIE_FORMATS, MovieError, check_options, make_movie, sources
+from .material import MATERIALS
 from .method import AXES, Method, MethodError, method_from_axes, parse_method
 from .method.plugins import PluginError, load_entry_points, load_plugin
 from .parallel import ParallelError, check_workers, close_client, connect
@@ -295,6 +296,8 @@ def list_text() -> str:
         lines += ["", f"{name} (default {axis.default.label}):"]
         lines += [f"  {m.label:24s} {m.help}" for m in axis]
     lines += ["", "a method is its non-default labels joined by '+', e.g. gimp+selective-consistent"]
+    lines += ["", f"material (--set material=NAME; default {MATERIALS.default.label}):"]
+    lines += [f"  {m.label:24s} {m.help}" for m in MATERIALS]
     lines += ["", "parameters (--set NAME=VALUE; default = cantilever-elastic):"]
     defaults = Config().to_dict()
     lines += [f"  {name:20s} {str(defaults[name]):>14s}  {text}" for name, text in PARAMETER_HELP.items()]

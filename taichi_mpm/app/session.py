@@ -21,7 +21,7 @@ import numpy as np
 import taichi as ti
 
 from .._version import __version__
-from ..config import Config, Material
+from ..config import Config
 from ..engine.driver import Record, simulate
 from ..io.checkpoint import Checkpoint, read_checkpoint, write_checkpoint
 from ..io.comparison import final_snapshot, finished_summary, write_plan
@@ -29,6 +29,7 @@ from ..io.movie import FRAME_DATA, make_movie, read_frames, write_frame_data
 from ..io.output import (HistoryFile, atomic_write, json_safe, read_history, write_json as _write_json,
                          write_json, write_points)
 from ..io.vtk import write_series
+from ..material import MATERIALS
 from ..measures.diagnostics import run_diagnostics, stress_extremes
 from ..measures.large_deflection import reference
 from ..measures.problems import reference_measures
@@ -332,10 +333,9 @@ def case_steps(config: Config, method: Method, scenario: str, folder: Path,
 
 
 def material_label(config: Config) -> str:
-    """The constitutive model in words: 'elastic', 'von Mises, sigma_0 = 4000 Pa', 'neo-Hookean'."""
-    if config.material is Material.VON_MISES:
-        return f"von Mises, sigma_0 = {config.yield_stress:.6g} Pa"
-    return "neo-Hookean" if config.material is Material.NEO_HOOKEAN else "elastic"
+    """The constitutive model in words, as its member says it: 'elastic', 'von Mises,
+    sigma_0 = 4000 Pa', 'neo-Hookean' (a plugin's material: its own words, by default its label)."""
+    return MATERIALS.from_label(config.material.value).words(config)
 
 
 def problem_title(scenario: str, config: Config) -> str:

@@ -127,10 +127,11 @@ class MaterialLaw:
                        youngs=config.youngs_modulus, nu=config.poisson_ratio,
                        plane_strain=config.plane is Plane.STRAIN)
 
-    def with_moduli(self, config: Config, youngs: float, nu: float) -> MaterialLaw:
-        """This member bound to ``config`` with the elastic moduli ``youngs`` and ``nu`` instead
-        of the configuration's (for a member with its own modulus formula)."""
-        return replace(self.bind(config), youngs=youngs, nu=nu, mu=youngs / (2.0 * (1.0 + nu)),
+    def with_moduli(self, youngs: float, nu: float) -> MaterialLaw:
+        """This member with the elastic moduli ``youngs`` and ``nu`` and the Lame constants of
+        the same formulas as the configuration's (for a member with its own modulus formula:
+        ``return super().bind(config).with_moduli(...)``)."""
+        return replace(self, youngs=youngs, nu=nu, mu=youngs / (2.0 * (1.0 + nu)),
                        lam=youngs * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)))
 
     def check(self, config: Config) -> str | None:
