@@ -59,6 +59,7 @@ nav:
   - The method:
       - The method: method.md
       - The method axes: method-axes.md
+      - Materials: materials.md
       - Walls of the wide bases: walls.md
       - Total-Lagrangian MPM: tlmpm.md
       - F-bar for every basis: fbar.md

@@ -48,7 +48,8 @@ class Kinematics(enum.Enum):
 
 
 class Material(enum.Enum):
-    """The constitutive model (``material``)."""
+    """The constitutive model (``material``): each value names a member of
+    :mod:`taichi_mpm.material`; a plugin's material adds its value (:func:`add_material`)."""
 
     ELASTIC = "elastic"  # Hooke's law (hypo-elastic, Jaumann rate, under finite kinematics)
     VON_MISES = "von-mises"  # elastic-perfectly plastic, yield stress ``yield_stress``

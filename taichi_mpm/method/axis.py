@@ -4,7 +4,8 @@ Every axis (basis, update order, velocity transfer, integration rule) is an
 :class:`Axis` holding frozen, hashable members. A member is passed to the kernels
 as a ``ti.template()`` argument and read with ``ti.static``, so each combination
 compiles to its own lean kernel. Labels are unique across all axes, which is
-what lets a method be spelled as its non-default labels joined by ``+``.
+what lets a method be spelled as its non-default labels joined by ``+``. A registry made with
+``method_axis=False`` (the materials, :mod:`taichi_mpm.material`) keeps its labels to itself.
 """
 from __future__ import annotations
 
