@@ -43,6 +43,23 @@ def test_every_material_value_has_its_member_in_order():
         get_scenario("cantilever-plastic").config)
 
 
+def test_the_members_refuse_what_the_configuration_refuses():
+    # the configuration checks the built-in values itself (it sits below the members); a
+    # plugin's member is checked by its own check(), which must say the same for the same rules
+    from types import SimpleNamespace
+    ok = dict(kinematics=Kinematics.FINITE, yield_stress=math.inf, plane=Plane.STRAIN)
+    cases = [(VON_MISES, {}), (NEO_HOOKEAN, {"kinematics": Kinematics.SMALL}),
+             (NEO_HOOKEAN, {"yield_stress": 4000.0}), (NEO_HOOKEAN, {"plane": Plane.STRESS})]
+    for member, bad in cases:
+        with pytest.raises(ConfigError) as err:
+            get_scenario("cantilever-elastic").config.replace(material=Material(member.label),
+                                                              **{**ok, **bad})
+        assert member.check(SimpleNamespace(**{**ok, **bad})) == str(err.value)
+    for member in (ELASTIC, NEO_HOOKEAN):
+        assert member.check(SimpleNamespace(**ok)) is None
+    assert VON_MISES.check(SimpleNamespace(**{**ok, "yield_stress": 4000.0})) is None
+
+
 def test_a_material_registered_twice_is_refused():
     with pytest.raises(ValueError, match="already registered"):
         register(LinearElastic("elastic", "again"))

@@ -145,8 +145,9 @@ class MaterialLaw:
             if self.plastic:
                 return (f"parameter 'material' = '{self.label}' needs a finite yield_stress "
                         "(got inf): set yield_stress > 0")
+            why = "hyperelastic" if self.hyperelastic else "no yield surface"
             return (f"parameter 'yield_stress' = {config.yield_stress!r} is out of range for "
-                    f"material '{self.label}' (no yield surface): must be inf")
+                    f"material '{self.label}' ({why}): must be inf")
         if not self.plane_stress and config.plane is Plane.STRESS:
             return (f"parameter 'plane' = 'stress' is not supported with material "
                     f"'{self.label}': must be 'strain'")
