@@ -69,10 +69,11 @@ def add_material(label: str, check: Callable[["Config"], str | None]) -> Materia
 
     The enum grows in place the way ``enum`` itself fills it (the name, value and ordered-names
     tables of CPython 3.11-3.13); the built-in values are fixed."""
-    if label in Material._value2member_map_:
+    name = label.upper().replace("-", "_")
+    if label in Material._value2member_map_ or name in Material._member_map_:
         raise ValueError(f"material '{label}' is already a value of parameter 'material'")
     member = object.__new__(Material)
-    member._name_ = label.upper().replace("-", "_")
+    member._name_ = name
     member._value_ = label
     Material._member_map_[member._name_] = member
     Material._member_names_.append(member._name_)

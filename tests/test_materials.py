@@ -63,6 +63,9 @@ def test_the_members_refuse_what_the_configuration_refuses():
 def test_a_material_registered_twice_is_refused():
     with pytest.raises(ValueError, match="already registered"):
         register(LinearElastic("elastic", "again"))
+    with pytest.raises(ValueError, match="already a value of parameter 'material'"):
+        register(LinearElastic("Elastic", "a label spelling a built-in's name"))
+    assert Material("elastic") is Material.ELASTIC and MATERIALS.labels()[0] == "elastic"
     # materials are not a method axis: their labels do not enter method strings
     from taichi_mpm.method import MethodError, parse_method
     with pytest.raises(MethodError, match="unknown label 'elastic'"):

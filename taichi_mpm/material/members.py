@@ -259,4 +259,4 @@ add_member_type(ObjectiveRate, RATES)
 
 def material_of(config: Config) -> MaterialLaw:
     """The member that ``config.material`` names, bound to the configuration's constants."""
-    return MATERIALS.from_label(config.material.value).bind(config)
+    return MATERIALS.from_label(Material(config.material).value).bind(config)
