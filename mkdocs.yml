@@ -63,6 +63,7 @@ nav:
       - Total-Lagrangian MPM: tlmpm.md
       - F-bar for every basis: fbar.md
       - The material clamp: clamp.md
+      - "Frictional plasticity: the returns": granular.md
   - Findings:
       - "The paper's A/B and Fig. 2": paper-ab.md
       - Beyond the paper: beyond-the-paper.md

@@ -395,6 +395,8 @@ def test_mohr_coulomb_returns_to_the_point_it_came_from(phi, c, psi, where):
 
 
 # ----- closed forms of loading paths -----
+# (the constants go in as an ndarray: an annotation ti.types.vector(6, float) is resolved when
+# this module is imported, before the session's ti.init, and so would be f32)
 @ti.kernel
 def _oedometer(law: ti.template(), cc: ti.types.ndarray(), dey: float, out: ti.types.ndarray(),
                region: ti.types.ndarray()):
@@ -525,8 +527,8 @@ def dp_biaxial_limit(C, p0):
 def test_biaxial_passive_limit(phi, c, psi, matching):
     """Mohr-Coulomb's limit sigma_yy = -(p0 Kp + 2 c sqrt(Kp)), Kp = (1 + sin phi)/(1 - sin phi),
     from the first plastic step on; Drucker-Prager's steady state (dp_biaxial_limit) is reached
-    as the elastic sigma_zz settles (geometrically in the strain: the strain run here leaves
-    less than 1e-9 of it, measured) and equals Mohr-Coulomb's when the matching holds for this
+    as the elastic sigma_zz settles (geometrically in the strain: after the unit strain run here
+    it is there to round-off, 1e-15 measured) and equals Mohr-Coulomb's when the matching holds for this
     psi (plane-strain with psi = phi, plane-strain-flow for any psi), not otherwise."""
     C = fr.frictional_constants(phi, c, psi, matching=matching)
     p0 = 1.0e4
@@ -548,9 +550,11 @@ def test_biaxial_passive_limit(phi, c, psi, matching):
             assert np.all((w[:, 1] == out[plastic, 2]))  # sigma_zz the intermediate stress
         else:
             limit = dp_biaxial_limit(C, p0)
-            assert abs(out[-1, 1] / limit - 1) <= 1e-9
+            assert abs(out[-1, 1] / limit - 1) <= ROUND
             agrees = matching == "plane-strain-flow" or psi == phi
             assert (abs(limit / mc_limit - 1) <= ROUND) == agrees
+            if psi == phi:  # the associated cone lies inside Mohr-Coulomb: never past the limit
+                assert np.abs(out[:, 1]).max() <= abs(limit) * (1 + ROUND)
 
 
 # ----- von Mises: phi = 0 -----
