@@ -57,12 +57,11 @@ def _dp_kernel(trial: ti.types.ndarray(), out: ti.types.ndarray(), region: ti.ty
                beta: float, p_t: float):
     for i in range(trial.shape[0]):
         t = ti.Vector([trial[i, 0], trial[i, 1], trial[i, 2], trial[i, 3]])
-        new, r = fr.drucker_prager_return(t, bulk, shear, alpha, k, beta, p_t)
-        de = fr.plastic_strain_increment(t, new, E, NU)
+        new, r, de, w = fr.drucker_prager_update(t, bulk, shear, alpha, k, beta, p_t)
         for j in ti.static(range(4)):
             out[i, j] = new[j]
         region[i] = r
-        work[i, 0] = fr.plastic_work(new, de)
+        work[i, 0] = w
         work[i, 1] = fr.equivalent_plastic_strain(de)
 
 
@@ -72,12 +71,11 @@ def _mc_kernel(trial: ti.types.ndarray(), out: ti.types.ndarray(), region: ti.ty
                cos_phi: float, sin_psi: float, cohesion: float):
     for i in range(trial.shape[0]):
         t = ti.Vector([trial[i, 0], trial[i, 1], trial[i, 2], trial[i, 3]])
-        new, r = fr.mohr_coulomb_return(t, bulk, shear, sin_phi, cos_phi, sin_psi, cohesion)
-        de = fr.plastic_strain_increment(t, new, E, NU)
+        new, r, de, w = fr.mohr_coulomb_update(t, bulk, shear, sin_phi, cos_phi, sin_psi, cohesion)
         for j in ti.static(range(4)):
             out[i, j] = new[j]
         region[i] = r
-        work[i, 0] = fr.plastic_work(new, de)
+        work[i, 0] = w
         work[i, 1] = fr.equivalent_plastic_strain(de)
 
 
@@ -697,8 +695,8 @@ def test_dp_touches_mc_in_the_plane_strain_flow_state(phi, c, psi, matching):
 # ----- the engine's bookkeeping -----
 def test_plastic_work_is_the_engines_dissipation():
     """From a stress sigma and a plane-strain strain increment deps (zz = 0): the engine books
-    sigma_new : (deps - C^-1 (sigma_new - sigma)); the returns' plastic_work(new, C^-1 (trial -
-    new)) is the same number."""
+    sigma_new : (deps - C^-1 (sigma_new - sigma)) (C^-1 from E and nu); the updates' plastic work
+    new : deps_p, deps_p = C^-1 (trial - new) from K and G, is the same number."""
     case = CASES[1]
     C = constants(case)
     rng = np.random.default_rng(31)

@@ -5,7 +5,8 @@ Pure ``@ti.func`` building blocks, perfectly plastic, for the plane-strain stres
 stress, as in :func:`.laws.radial_return`). Each return takes the elastic trial stress and the
 3-D bulk and shear moduli K, G and gives the returned stress and a region code; the plastic
 strain increment of the step is ``C^-1 (trial - new)`` (:func:`plastic_strain_increment`, zz
-component included: the total eps_zz stays 0 in plane strain, the plastic one need not) and the
+component included (:func:`drucker_prager_update` and :func:`mohr_coulomb_update` return the
+stress, the region, the plastic strain increment and the plastic work together): the total eps_zz stays 0 in plane strain, the plastic one need not) and the
 plastic work per unit volume ``new : deps_p`` (:func:`plastic_work`), which is what the engine's
 ``V sigma_new : (deps - C^-1 (sigma_new - sigma))`` books for a von Mises point.
 
@@ -44,7 +45,7 @@ from dataclasses import dataclass
 import taichi as ti
 
 from ..config import ConfigError
-from .laws import compliance, contract
+from .laws import contract
 
 MATCHINGS = ("plane-strain", "plane-strain-flow")
 
@@ -129,9 +130,14 @@ def frictional_constants(friction_angle: float, cohesion: float, dilatancy_angle
 
 # ----- Taichi scope -----
 @ti.func
-def plastic_strain_increment(trial, new, youngs, nu):
-    """deps_p = C^-1 (trial - new), tensor shear, zz included."""
-    return compliance(trial - new, youngs, nu)
+def plastic_strain_increment(trial, new, bulk, shear):
+    """deps_p = C^-1 (trial - new) = tr(ds) / (9 K) I + dev(ds) / (2 G), ds = trial - new
+    (tensor shear, zz included)."""
+    ds = trial - new
+    m = (ds[0] + ds[1] + ds[2]) / 3.0
+    v = m / (3.0 * bulk)
+    return ti.Vector([v + (ds[0] - m) / (2.0 * shear), v + (ds[1] - m) / (2.0 * shear),
+                      v + (ds[2] - m) / (2.0 * shear), ds[3] / (2.0 * shear)])
 
 
 @ti.func
@@ -291,3 +297,21 @@ def mohr_coulomb_return(trial, bulk, shear, sin_phi, cos_phi, sin_psi, cohesion)
         nt = 0.5 * (na - nb)
         new = ti.Vector([nm + nt * cx, nm - nt * cx, nz, nt * cy])
     return new, region
+
+
+@ti.func
+def drucker_prager_update(trial, bulk, shear, alpha, k, beta, p_t):
+    """:func:`drucker_prager_return` with its plastic strain increment and plastic work per unit
+    volume: ``(new, region, deps_p, work)``."""
+    new, region = drucker_prager_return(trial, bulk, shear, alpha, k, beta, p_t)
+    deps_p = plastic_strain_increment(trial, new, bulk, shear)
+    return new, region, deps_p, plastic_work(new, deps_p)
+
+
+@ti.func
+def mohr_coulomb_update(trial, bulk, shear, sin_phi, cos_phi, sin_psi, cohesion):
+    """:func:`mohr_coulomb_return` with its plastic strain increment and plastic work per unit
+    volume: ``(new, region, deps_p, work)``."""
+    new, region = mohr_coulomb_return(trial, bulk, shear, sin_phi, cos_phi, sin_psi, cohesion)
+    deps_p = plastic_strain_increment(trial, new, bulk, shear)
+    return new, region, deps_p, plastic_work(new, deps_p)
