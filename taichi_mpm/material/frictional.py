@@ -3,12 +3,12 @@
 Pure ``@ti.func`` building blocks, perfectly plastic, for the plane-strain stress 4-vector
 ``(xx, yy, zz, xy)`` of :mod:`.laws` (tension positive; sigma_zz is a full member of the 3-D
 stress, as in :func:`.laws.radial_return`). Each return takes the elastic trial stress and the
-3-D bulk and shear moduli K, G and gives the returned stress and a region code; the plastic
+3-D bulk and shear moduli K, G and gives the returned stress and a region code. The plastic
 strain increment of the step is ``C^-1 (trial - new)`` (:func:`plastic_strain_increment`, zz
-component included (:func:`drucker_prager_update` and :func:`mohr_coulomb_update` return the
-stress, the region, the plastic strain increment and the plastic work together): the total eps_zz stays 0 in plane strain, the plastic one need not) and the
-plastic work per unit volume ``new : deps_p`` (:func:`plastic_work`), which is what the engine's
-``V sigma_new : (deps - C^-1 (sigma_new - sigma))`` books for a von Mises point.
+component included: the total eps_zz stays 0 in plane strain, the plastic one need not), the
+plastic work per unit volume ``new : deps_p`` (:func:`plastic_work`) is what the engine's
+``V sigma_new : (deps - C^-1 (sigma_new - sigma))`` books for a von Mises point;
+:func:`drucker_prager_update` and :func:`mohr_coulomb_update` return the four together.
 
 Parameters (Python numbers, checked by :func:`frictional_constants`): ``friction_angle`` phi and
 ``dilatancy_angle`` psi in degrees (0 <= psi <= phi < 90), ``cohesion`` c >= 0 (Pa, > 0 when
@@ -20,7 +20,8 @@ default, leaves only the cone's own apex).
   k / (3 alpha)) (associated: its flow is volumetric). The cone is matched to Mohr-Coulomb in
   plane strain (``matching``):
 
-  * ``plane-strain`` (default; Bui et al. 2008, de Souza Neto et al. 2008 sec. 6.4):
+  * ``plane-strain`` (default; the usual plane-strain fit, as used by Bui et al. 2008 for the
+    aluminium-rod column [from memory]):
     alpha = tan(phi) / sqrt(9 + 12 tan^2 phi), k = 3 c / sqrt(9 + 12 tan^2 phi),
     beta = tan(psi) / sqrt(9 + 12 tan^2 psi). Exact for the plane-strain flow state when psi = phi.
   * ``plane-strain-flow``: the same beta, and alpha, k that make the plane-strain flow state of
@@ -33,9 +34,10 @@ default, leaves only the cone's own apex).
   and no cut-off unless a finite tensile strength is asked for.
 - **Mohr-Coulomb**: f = (sigma_1 - sigma_3) + (sigma_1 + sigma_3) sin(phi) - 2 c cos(phi) <= 0 for the
   ordered principal stresses sigma_1 >= sigma_2 >= sigma_3 (one of them sigma_zz), potential with
-  psi in place of phi, the multi-surface return of de Souza Neto et al. (2008, sec. 8.2) in
-  principal stresses: the main plane, the edges sigma_1 = sigma_2 (triaxial compression) and
-  sigma_2 = sigma_3 (triaxial extension), the apex c cot(phi).
+  psi in place of phi, the multi-surface return in principal stresses (as in de Souza Neto,
+  Peric & Owen, Computational Methods for Plasticity, 2008 [from memory]): the main plane, the
+  edges sigma_1 = sigma_2 (triaxial compression) and sigma_2 = sigma_3 (triaxial extension), the
+  apex c cot(phi).
 """
 from __future__ import annotations
 
