@@ -93,6 +93,7 @@ def default_path(n_points: int, stencil: int = 2) -> KernelPath:
 
 
 MAX_STEPS_PER_LAUNCH = 1 << 20
+CHUNK_SPREAD = 512  # iterations of the private path's chunk loop per chunk (see _chunk_loop)
 # Parallel point loops hand each thread blocks of this many points run as an inner serial
 # loop: the CPU backend calls the parallel body once per index through a pointer, which
 # costs more than the body itself for MPM's short per-point work.
@@ -1111,9 +1112,16 @@ class Solver:
     @ti.func
     def _chunk_loop(self, n_p, step, m: ti.template(), ph: ti.template()):
         n = ti.static(self.state.n_points)
-        for t in range(self._n_chunks * ti.min(n_p, 1)):  # one chunk per thread (none on compile)
-            for p in range(t * self._chunk, ti.min((t + 1) * self._chunk, n)):
-                self._point_fused(p, step, m, ph)
+        # one chunk per thread (none on compile), each spread over CHUNK_SPREAD iterations of
+        # which the first does the work: Taichi's CPU backend hands a range-for out to its
+        # threads in blocks of at least 512 iterations (measured on 1.7.4: a loop of 2, or of
+        # 512, runs on one thread), so a loop of n_chunks iterations would run serially. Any
+        # schedule is correct (a chunk's grid is its own); this one is parallel.
+        for i in range(self._n_chunks * CHUNK_SPREAD * ti.min(n_p, 1)):
+            if i % CHUNK_SPREAD == 0:
+                t = i // CHUNK_SPREAD
+                for p in range(t * self._chunk, ti.min((t + 1) * self._chunk, n)):
+                    self._point_fused(p, step, m, ph)
 
     @ti.func
     def _gather_chunks(self, n_x, ph: ti.template()):
