@@ -64,8 +64,8 @@ from .state import DIM, Snapshot, State
 log = logging.getLogger(__name__)
 
 # On the CPU the fused serial kernel is the fastest single-thread path at every size measured
-# (benchmarks/README.md); with more threads the coloured parallel path overtakes it once launch
-# costs are amortised.
+# (docs/performance.md); with more threads the private path overtakes it once launch costs are
+# amortised.
 FUSED_MAX_POINTS = 65536
 
 
@@ -80,16 +80,17 @@ class KernelPath(enum.Enum):
 
 def default_path(n_points: int, stencil: int = 2) -> KernelPath:
     """The path of a solver built directly (``build_solver`` measures instead,
-    :mod:`taichi_mpm.problems.kernel_paths`). On the CPU: FUSED on one thread, up to
-    FUSED_MAX_POINTS, and for every stencil wider than linear; else COLOURED. On a GPU: SCATTER
-    (hardware atomics, thousands of threads)."""
+    :mod:`taichi_mpm.problems.kernel_paths`). On the CPU: FUSED on one thread and up to
+    FUSED_MAX_POINTS, else PRIVATE (the measured winner on two threads for every basis from
+    262,144 points, docs/performance.md). On a GPU: SCATTER (hardware atomics, thousands of
+    threads). ``stencil`` is kept for callers; the rule no longer reads it."""
     cfg = ti.lang.impl.current_cfg()
     if cfg.arch not in (ti.x64, ti.arm64):
         return KernelPath.SCATTER
     threads = min(cfg.cpu_max_num_threads, available_cpus())  # a bare ti.init ignores affinity
-    if threads == 1 or n_points <= FUSED_MAX_POINTS or stencil > 2:
+    if threads == 1 or n_points <= FUSED_MAX_POINTS:
         return KernelPath.FUSED
-    return KernelPath.COLOURED
+    return KernelPath.PRIVATE
 
 
 MAX_STEPS_PER_LAUNCH = 1 << 20
