@@ -75,6 +75,20 @@ def json_safe(value: object) -> object:
     return value
 
 
+NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
+
+
+def from_json_safe(value: object) -> object:
+    """The inverse of :func:`json_safe`: the strings it wrote back to non-finite floats."""
+    if isinstance(value, str):
+        return NON_FINITE.get(value, value)
+    if isinstance(value, dict):
+        return {k: from_json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [from_json_safe(v) for v in value]
+    return value
+
+
 def write_json(path: Path, data: object) -> None:
     """Atomically write ``data`` as indented JSON."""
     text = json.dumps(data, indent=2, allow_nan=True) + "\n"

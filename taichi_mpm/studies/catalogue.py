@@ -10,9 +10,10 @@ References come from :mod:`taichi_mpm.references`, never from the MPM code.
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
-from ..io.output import atomic_write, json_safe, write_json
+from ..io.output import atomic_write, from_json_safe, json_safe, write_json
 
 from . import (aspect_ratio, bases, convergence, cook, disks, exact, grid_crossing, large_deflection,
                readings, stability, timestep)
@@ -40,3 +41,14 @@ def write_study(result: dict, folder: Path) -> list[Path]:
     atomic_write(paths[1], lambda f: f.write(text.encode()))
     study.figure(result, paths[2])
     return paths
+
+
+def read_study(path: Path) -> dict:
+    """A study's result from its ``<study>.json`` (as :func:`write_study` wrote it), ready for
+    :func:`write_study` again: the non-finite numbers back as floats, and the rows of older files
+    (``scheme`` before the method axes) under ``method``."""
+    result = from_json_safe(json.loads(Path(path).read_text()))
+    for row in result.get("rows", []):
+        if isinstance(row, dict) and "method" not in row and "scheme" in row:
+            row["method"] = row["scheme"]
+    return result
