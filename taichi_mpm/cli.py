@@ -298,7 +298,8 @@ def list_text() -> str:
     lines += [f"  {m.label:24s} {m.help}" for m in MATERIALS]
     lines += ["", "parameters (--set NAME=VALUE; default = cantilever-elastic):"]
     defaults = Config().to_dict()
-    lines += [f"  {name:20s} {str(defaults[name]):>14s}  {text}" for name, text in PARAMETER_HELP.items()]
+    lines += [f"  {name:20s} {str(defaults.get(name, getattr(Config(), name))):>14s}  {text}"
+              for name, text in PARAMETER_HELP.items()]
     return "\n".join(lines)
 
 

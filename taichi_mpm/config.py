@@ -98,6 +98,10 @@ class WallTreatment(enum.Enum):
 PROBLEM_PARAMETERS = ("length", "height", "gravity", "ramp_time", "ramp_shape", "support",
                       "initial_velocity_x", "initial_velocity_y")
 GRAVITY_PARAMETERS = ("gravity", "ramp_time", "ramp_shape")
+# the parameters of the frictional materials (registered by taichi_mpm.material.members):
+# listed in summary.json, and settable, only when the material is one of them
+FRICTIONAL_MATERIALS = ("drucker-prager", "mohr-coulomb")
+FRICTIONAL_PARAMETERS = ("friction_angle", "cohesion", "dilatancy_angle")
 
 # the setup of a Config that names none: the paper's beam, registered by taichi_mpm.problems.beam
 # (which the package imports with the problems), so that the general Config imports nothing up
@@ -140,6 +144,10 @@ class Config:
     plane: Plane = Plane.STRAIN
     material: Material = Material.ELASTIC  # elastic with a finite yield_stress means von-mises
     kinematics: Kinematics = Kinematics.SMALL
+    # the frictional materials (drucker-prager, mohr-coulomb; docs/granular.md)
+    friction_angle: float = 0.0  # degrees, phi
+    cohesion: float = 0.0  # Pa, c
+    dilatancy_angle: float = 0.0  # degrees, psi (0: isochoric plastic flow)
     # Load and supports.
     gravity: float = 10.0  # m/s^2, acting in -y once ramped up
     ramp_time: float = 0.5  # s, ramp of gravity from 0; 0 = sudden
@@ -218,8 +226,14 @@ class Config:
             if self.plane is Plane.STRESS:
                 raise ConfigError("parameter 'plane' = 'stress' is not supported with material "
                                   "'neo-hookean': must be 'strain'")
+        if self.material.value not in FRICTIONAL_MATERIALS:
+            for name in FRICTIONAL_PARAMETERS:
+                if getattr(self, name) != 0.0:
+                    raise ConfigError(f"parameter '{name}' = {getattr(self, name)!r} applies only "
+                                      f"to the frictional materials ({', '.join(FRICTIONAL_MATERIALS)}; "
+                                      f"material is '{self.material.value}'): leave it 0")
         check = _MATERIAL_CHECKS.get(self.material)
-        if check is not None:  # a plugin's material (add_material)
+        if check is not None:  # a registered member's own checks (add_material)
             why = check(self)
             if why:
                 raise ConfigError(why)
@@ -341,6 +355,8 @@ class Config:
                 continue
             if f.name in PROBLEM_PARAMETERS and f.name not in own:
                 continue
+            if f.name in FRICTIONAL_PARAMETERS and self.material.value not in FRICTIONAL_MATERIALS:
+                continue
             out[f.name] = value.value if isinstance(value, enum.Enum) else value
         return out
 
@@ -412,6 +428,9 @@ PARAMETER_HELP: dict[str, str] = {
     "grid_margin": "empty grid beyond the body on every side [m]; 0 = derived: the problem's "
                    "margin, widened to the basis's support",
     "flip_fraction": "FLIP share of the 'blend' transfer [-], in [0, 1] (1 FLIP, 0 PIC)",
+    "friction_angle": "drucker-prager, mohr-coulomb: friction angle phi [degrees], 0 <= phi < 90",
+    "cohesion": "drucker-prager, mohr-coulomb: cohesion c [Pa] (> 0 when friction_angle = 0)",
+    "dilatancy_angle": "drucker-prager, mohr-coulomb: dilatancy angle psi [degrees], 0 <= psi <= phi",
     "wall_treatment": "walls of the wide bases: reflect (fold per velocity component) | "
                       "boundary-spline (Steffen et al. 2008, bspline2/3) | none (plain wall)",
     "amplitude": "manufactured problems: A [m] of mms-axis-aligned, peak rotation [rad] of "

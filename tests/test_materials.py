@@ -18,11 +18,11 @@ from taichi_mpm.method.plugins import load_plugin, register
 from taichi_mpm.problems.parameters import config_from_dict
 
 PLUGIN = Path(__file__).resolve().parents[1] / "demos" / "plugin_soft_material.py"
-BUILT_IN = ("elastic", "von-mises", "neo-hookean")
+BUILT_IN = ("elastic", "von-mises", "neo-hookean", "drucker-prager", "mohr-coulomb")
 
 
 def test_every_material_value_has_its_member_in_order():
-    assert MATERIALS.labels()[:3] == [m.value for m in Material][:3] == list(BUILT_IN)
+    assert MATERIALS.labels()[:5] == [m.value for m in Material][:5] == list(BUILT_IN)
     assert MATERIALS.default is ELASTIC and RATES.labels()[0] == "jaumann"
     assert (ELASTIC.rate, VON_MISES.rate, NEO_HOOKEAN.rate) == (JAUMANN, JAUMANN, None)
     assert [m.plastic for m in (ELASTIC, VON_MISES, NEO_HOOKEAN)] == [False, True, False]
@@ -117,11 +117,11 @@ def test_a_plugin_material_is_checked_by_its_member(soft):
     assert str(err.value) == ("parameter 'yield_stress' = 4000.0 is out of range for material "
                               "'soft-elastic' (no yield surface): must be inf")
     with pytest.raises(ConfigError, match="must be one of elastic, von-mises, neo-hookean, "
-                                          "soft-elastic"):
+                                          "drucker-prager, mohr-coulomb, soft-elastic"):
         with_overrides(base, {"material": "soft-elastics"})
     # 'taichi-mpm list' names it beside the built-ins
     listed = list_text().split("\n\nmaterial (--set material=NAME; default elastic):\n")[1]
-    assert [line.split()[0] for line in listed.split("\n\n")[0].splitlines()][:4] == [
+    assert [line.split()[0] for line in listed.split("\n\n")[0].splitlines()][:6] == [
         *BUILT_IN, "soft-elastic"]
 
 

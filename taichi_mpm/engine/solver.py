@@ -884,7 +884,7 @@ class Solver:
                     # V sigma_new : (deps - C^-1 dsigma) >= 0 for the closest-point return
                     d = self._material.dissipation(new, sig, de, V)
                     s.diss_p[p] = s.diss_p[p] + (d)
-                    s.epsp_p[p] = s.epsp_p[p] + (self._material.plastic_strain(d, V))
+                    s.epsp_p[p] = s.epsp_p[p] + (self._material.plastic_strain(d, V, trial, new))
             s.sigma_p[p] = new
             if ti.static(self._finite):
                 s.V_p[p] = V

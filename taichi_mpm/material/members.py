@@ -42,9 +42,11 @@ from dataclasses import dataclass, replace
 
 import taichi as ti
 
-from ..config import Config, Kinematics, Material, Plane, add_material
+from ..config import Config, ConfigError, Kinematics, Material, Plane, add_material
 from ..method.axis import Axis
 from ..method.plugins import add_member_type
+from .frictional import (drucker_prager_return, equivalent_plastic_strain, frictional_constants,
+                         mohr_coulomb_return, plastic_strain_increment)
 from .laws import (compliance, contract, elastic_increment, neo_hookean, neo_hookean_energy,
                    plane_stress_return, radial_return, rotate_stress)
 
@@ -179,8 +181,9 @@ class MaterialLaw:
         return V * contract(new, de - compliance(new - s, self.youngs, self.nu))
 
     @ti.func
-    def plastic_strain(self, d, V):
-        """The equivalent plastic strain increment that dissipates d, -."""
+    def plastic_strain(self, d, V, trial, new):
+        """The equivalent plastic strain increment of the step, -, from its dissipation d (J),
+        the volume V and the trial and returned stresses."""
         return 0.0
 
     @ti.func
@@ -217,7 +220,7 @@ class VonMises(LinearElastic):
         return new
 
     @ti.func
-    def plastic_strain(self, d, V):
+    def plastic_strain(self, d, V, trial, new):
         return d / (V * self.sigma_0)  # perfect plasticity: d = V sigma_0 deps_p
 
 
@@ -242,6 +245,77 @@ class NeoHookean(MaterialLaw):
         return V / F.determinant() * neo_hookean_energy(F, self.lam, self.mu)
 
 
+@dataclass(frozen=True)
+class Frictional(LinearElastic):
+    """Elastic-perfectly plastic with a pressure-dependent surface (docs/granular.md): the
+    returns of :mod:`.frictional` in plane strain, with the constants of
+    :func:`~.frictional.frictional_constants` from ``friction_angle``, ``cohesion`` and
+    ``dilatancy_angle`` (the plane-strain matching; the cone's apex is its tension limit)."""
+
+    plastic: bool = True
+    plane_stress: bool = False
+    bulk: float = 0.0  # Pa, K = lambda + 2 mu / 3
+    alpha: float = 0.0
+    k: float = 0.0  # Pa
+    beta: float = 0.0
+    p_t: float = 0.0  # Pa
+    sin_phi: float = 0.0
+    cos_phi: float = 1.0
+    sin_psi: float = 0.0
+    cohesion: float = 0.0  # Pa
+
+    def bind(self, config: Config) -> MaterialLaw:
+        c = frictional_constants(config.friction_angle, config.cohesion, config.dilatancy_angle)
+        base = super().bind(config)
+        return replace(base, bulk=base.lam + 2.0 * base.mu / 3.0, alpha=c.alpha, k=c.k,
+                       beta=c.beta, p_t=c.p_t, sin_phi=c.sin_phi, cos_phi=c.cos_phi,
+                       sin_psi=c.sin_psi, cohesion=c.cohesion)
+
+    def check(self, config: Config) -> str | None:
+        if math.isfinite(config.yield_stress):
+            return (f"parameter 'yield_stress' = {config.yield_stress!r} is out of range for "
+                    f"material '{self.label}' (its strength is friction_angle and cohesion): "
+                    "must be inf")
+        if config.plane is Plane.STRESS:
+            return (f"parameter 'plane' = 'stress' is not supported with material "
+                    f"'{self.label}': must be 'strain'")
+        try:
+            frictional_constants(config.friction_angle, config.cohesion, config.dilatancy_angle)
+        except ConfigError as exc:
+            return str(exc)
+        return None
+
+    def words(self, config: Config) -> str:
+        return (f"{self.label}, phi = {config.friction_angle:g} deg, c = {config.cohesion:.6g} Pa, "
+                f"psi = {config.dilatancy_angle:g} deg")
+
+    @ti.func
+    def plastic_strain(self, d, V, trial, new):
+        return equivalent_plastic_strain(plastic_strain_increment(trial, new, self.bulk, self.mu))
+
+
+@dataclass(frozen=True)
+class DruckerPrager(Frictional):
+    """The Drucker-Prager cone matched to Mohr-Coulomb in plane strain, non-associated flow."""
+
+    @ti.func
+    def correct(self, trial):
+        new, _ = drucker_prager_return(trial, self.bulk, self.mu, self.alpha, self.k, self.beta,
+                                       self.p_t)
+        return new
+
+
+@dataclass(frozen=True)
+class MohrCoulomb(Frictional):
+    """Mohr-Coulomb, the multi-surface return in principal stresses (sigma_zz included)."""
+
+    @ti.func
+    def correct(self, trial):
+        new, _ = mohr_coulomb_return(trial, self.bulk, self.mu, self.sin_phi, self.cos_phi,
+                                     self.sin_psi, self.cohesion)
+        return new
+
+
 # registration order is Material's order; the first is the default
 ELASTIC = MATERIALS.register(LinearElastic(
     Material.ELASTIC.value, "Hooke's law (hypo-elastic through the Jaumann rate under finite "
@@ -252,6 +326,13 @@ VON_MISES = MATERIALS.register(VonMises(
 NEO_HOOKEAN = MATERIALS.register(NeoHookean(
     Material.NEO_HOOKEAN.value, "compressible neo-Hookean, sigma = (mu (F F^T - I) + lambda ln J "
     "I) / J; finite kinematics, plane strain"))
+
+DRUCKER_PRAGER = MATERIALS.register(DruckerPrager(
+    "drucker-prager", "Drucker-Prager cone matched to Mohr-Coulomb in plane strain: "
+    "friction_angle, cohesion, dilatancy_angle; the apex return (plane strain)"))
+MOHR_COULOMB = MATERIALS.register(MohrCoulomb(
+    "mohr-coulomb", "Mohr-Coulomb, multi-surface return in principal stresses: friction_angle, "
+    "cohesion, dilatancy_angle (plane strain)"))
 
 add_member_type(MaterialLaw, MATERIALS)  # plugins.register(a material) lands here
 add_member_type(ObjectiveRate, RATES)
