@@ -7,8 +7,8 @@ Measured, each in a fresh worker process (the backend is chosen per process): th
 cantilever scaled up (benchmarks/bench.py ``beam_config``: a 4:1 beam, h = 0.5 m, 2 x 2 points
 per cell, MUSL, FLIP, standard integration, f64) at 262,144 and 1,048,576 points (``--quick``:
 16,384) for every basis (linear, gimp, bspline2, bspline3), on the requested backend with the
-package's GPU path (scatter: one parallel kernel per pass, atomic adds) and, beside it, on the
-CPU with the default path of that thread count. Point-updates per second = points x steps /
+package's GPU path (scatter: one launch per step, a parallel loop per pass, atomic adds) and, beside it, on the
+CPU with the default path of that thread count (measured by the package, problems/kernel_paths.py). Point-updates per second = points x steps /
 stepping time, median of ``--repeats`` timings; compile time (first launch) reported apart.
 
 The engine is two-dimensional today; when it gains a third dimension this script measures the
