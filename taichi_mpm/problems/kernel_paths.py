@@ -14,8 +14,9 @@ an empty value keeps the measurements in memory only).
 - Otherwise each candidate (fused, private, scatter, coloured) is built, compiled (not
   timed) and stepped: :data:`REPEATS` interleaved rounds of one launch of about
   :data:`TARGET_S` per candidate, the best launch of each (noise on a shared machine only
-  ever slows a launch down). The fastest is kept. The calibration logs one line; its cost is the compiles (seconds each,
-  then in Taichi's offline cache) and about a second of stepping per candidate.
+  ever slows a launch down). The fastest is kept. The calibration prints one line (a logging
+  warning: the CLI shows it unless ``-q``); its cost is the compiles (seconds each, then in
+  Taichi's offline cache) and about a second of stepping per candidate.
 - A missing, unreadable or corrupt cache file is measured again and rewritten (atomically);
   an unwritable folder only costs the measurement.
 
@@ -105,9 +106,10 @@ def choose(basis: str, n_points: int, build: Callable[[int, KernelPath], Solver]
 
 
 def _calibrate(basis: str, n: int, build: Callable[[int, KernelPath], Solver]) -> dict:
-    log.info("choosing the kernel path of %s on %d threads for about %s points: measuring %s "
-             "(once; cached in %s)", basis, threads(), f"{n:,}",
-             ", ".join(p.value for p in CANDIDATES), _cache_file() or "memory")
+    # shown by default (the CLI logs warnings, -q hides it): the first run of a size waits for it
+    log.warning("taichi-mpm: choosing the kernel path of %s on %d threads for about %s points: "
+                "timing %s once (seconds; cached in %s)", basis, threads(), f"{n:,}",
+                ", ".join(p.value for p in CANDIDATES), _cache_file() or "memory")
     solvers = {}
     for path in CANDIDATES:
         solvers[path.value] = build(n, path)
