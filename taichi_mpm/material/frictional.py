@@ -208,6 +208,18 @@ def _mc_yield(a, b, sin_phi, cos_phi, cohesion):
 
 
 @ti.func
+def _two_planes(st, fa, fb, Na, Nb, da, db):
+    """The return to the edge of two active planes (yield gradients Na, Nb, flow directions
+    da, db, trial values fa, fb): the 2x2 system [N_i . d_j] [dg_j] = [f_i] for the
+    multipliers, then st - dg_a da - dg_b db."""
+    a11, a12, a21, a22 = Na.dot(da), Na.dot(db), Nb.dot(da), Nb.dot(db)
+    det = a11 * a22 - a12 * a21
+    ga = (a22 * fa - a12 * fb) / det
+    gb = (a11 * fb - a21 * fa) / det
+    return st - ga * da - gb * db
+
+
+@ti.func
 def mohr_coulomb_principal(s1, s2, s3, bulk, shear, sin_phi, cos_phi, sin_psi, cohesion):
     """The return of ordered principal trial stresses s1 >= s2 >= s3: ``(t1, t2, t3, region)``.
 
@@ -239,21 +251,11 @@ def mohr_coulomb_principal(s1, s2, s3, bulk, shear, sin_phi, cos_phi, sin_psi, c
             edge_ok = True
             if (1.0 - sin_psi) * s1 - 2.0 * s2 + (1.0 + sin_psi) * s3 < 0.0:
                 region = MC_EDGE_COMPRESSION
-                fb = _mc_yield(s2, s3, sin_phi, cos_phi, cohesion)
-                a11, a12, a21, a22 = Na.dot(da), Na.dot(db), Nb.dot(da), Nb.dot(db)
-                det = a11 * a22 - a12 * a21
-                ga = (a22 * fa - a12 * fb) / det
-                gb = (a11 * fb - a21 * fa) / det
-                out = st - ga * da - gb * db
+                out = _two_planes(st, fa, _mc_yield(s2, s3, sin_phi, cos_phi, cohesion), Na, Nb, da, db)
                 edge_ok = out[1] >= out[2]
             else:
                 region = MC_EDGE_EXTENSION
-                fc = _mc_yield(s1, s2, sin_phi, cos_phi, cohesion)
-                a11, a12, a21, a22 = Na.dot(da), Na.dot(dc), Nc.dot(da), Nc.dot(dc)
-                det = a11 * a22 - a12 * a21
-                ga = (a22 * fa - a12 * fc) / det
-                gc = (a11 * fc - a21 * fa) / det
-                out = st - ga * da - gc * dc
+                out = _two_planes(st, fa, _mc_yield(s1, s2, sin_phi, cos_phi, cohesion), Na, Nc, da, dc)
                 edge_ok = out[0] >= out[1]
             if not edge_ok and sin_phi > 0.0:
                 region = MC_APEX
