@@ -58,7 +58,7 @@ from ..method.basis import NO_WALL, tabulate_blocks
 from ..method.integration import dilatation_patch
 from ..method.walls import wall_blocks
 from ..material import material_of
-from .cpus import available_cpus
+from .cpus import kernel_threads
 from .state import DIM, Snapshot, State
 
 log = logging.getLogger(__name__)
@@ -87,8 +87,7 @@ def default_path(n_points: int, stencil: int = 2) -> KernelPath:
     cfg = ti.lang.impl.current_cfg()
     if cfg.arch not in (ti.x64, ti.arm64):
         return KernelPath.SCATTER
-    threads = min(cfg.cpu_max_num_threads, available_cpus())  # a bare ti.init ignores affinity
-    if threads == 1 or n_points <= FUSED_MAX_POINTS:
+    if kernel_threads() == 1 or n_points <= FUSED_MAX_POINTS:
         return KernelPath.FUSED
     return KernelPath.PRIVATE
 
@@ -255,8 +254,7 @@ class Solver:
         self._bin_in_update = self.path is KernelPath.COLOURED
         self._private = self.path is KernelPath.PRIVATE
         if self._private:  # a grid per chunk of points after the first, and the box it touched
-            threads = ti.lang.impl.current_cfg().cpu_max_num_threads
-            self._n_chunks = max(1, min(threads, available_cpus(), state.n_points))
+            self._n_chunks = max(1, min(kernel_threads(), state.n_points))
             self._chunk = max(1, -(-state.n_points // self._n_chunks))
             self._n_private = max(1, self._n_chunks - 1)  # (chunk 0 adds into the shared grid)
             shape = (self._n_private, nx, ny)
@@ -348,7 +346,7 @@ class Solver:
             if ph.on == "nodes":
                 self._node_pass(n_x, m, ph)
                 continue
-            if coloured and ph.scatters:
+            if ph.scatters:
                 work = Pass("points", g2p=ph.g2p, strain=ph.strain, increment=ph.increment)
                 if work.g2p or work.strain or work.increment:
                     self._point_pass(n_p, step, m, work)
@@ -613,6 +611,7 @@ class Solver:
             b = self._body_force(p, step)
             fe = self._traction_force(p, step)
         M, V, sig, v, C = self._point_data(p, m, ph)
+        t = -1  # the private path: p's grid, -1 for the shared one (the first chunk)
         if ti.static(self._private):  # the box of stencil first nodes of a private grid
             t = p // self._chunk - 1
             if t >= 0:
@@ -623,7 +622,7 @@ class Solver:
             I = base + ti.Vector([a, c])
             dm, df, dmv = self._contribution(M, V, sig, v, C, W, I, X, a, c, b, fe, m, ph)
             if ti.static(self._private):
-                self._deposit(p, I, dm, df, dmv, W[0, a] * W[2, c] * M, ph)
+                self._deposit(t, p, I, dm, df, dmv, W[0, a] * W[2, c] * M, ph)
             else:
                 if ti.static(ph.mass):
                     s.m_i[I] += dm
@@ -634,15 +633,14 @@ class Solver:
                 if ti.static(ph.dilatation and not self._cell_patch):
                     self._theta_i[I] += W[0, a] * W[2, c] * M * self._inc_p[p][4]
         if ti.static(ph.dilatation and self._cell_patch):
-            self._cell_scatter(p, X)
+            self._cell_scatter(p, X, t)
 
     @ti.func
-    def _deposit(self, p, I, dm, df, dmv, NM, ph: ti.template()):
+    def _deposit(self, t, p, I, dm, df, dmv, NM, ph: ti.template()):
         """The private path: point p's contribution to node I, added plainly (no other thread
-        writes there) into the shared grid for the first chunk, the chunk's own grid for the
-        others (the same sums as if the first chunk had a grid of its own, added first)."""
+        writes there) into the shared grid for the first chunk (t = -1), grid t for the others
+        (the same sums as if the first chunk had a grid of its own, added first)."""
         s = self.state
-        t = p // self._chunk - 1
         if t < 0:
             if ti.static(ph.mass):
                 s.m_i[I] = s.m_i[I] + dm
@@ -952,13 +950,12 @@ class Solver:
         return ti.max(ti.min(c, ti.Vector([self._nodes[0] - 2, self._nodes[1] - 2])), 0)
 
     @ti.func
-    def _cell_scatter(self, p, X):
+    def _cell_scatter(self, p, X, t):
         """Cell patch: V_p theta_p and V_p into the point's cell (atomic adds; the private path
-        adds into its chunk's grid)."""
+        adds plainly into grid t, or the shared one for t = -1)."""
         c = self._cell_of(X)
         V = self.state.V_p[p]
         if ti.static(self._private):
-            t = p // self._chunk - 1
             if t < 0:
                 self._theta_i[c] = self._theta_i[c] + V * self._inc_p[p][4]
                 self._wc_i[c] = self._wc_i[c] + V
@@ -1212,7 +1209,7 @@ class Solver:
                 fe = self._traction_force(p, step)
             M, V, sig, v, C = self._point_data(p, m, ph)
             if ti.static(ph.dilatation and self._cell_patch):
-                self._cell_scatter(p, X)
+                self._cell_scatter(p, X, -1)
             for a, c in ti.static(ti.ndrange(S, S)):
                 q = ti.static(S * a + c)
                 pm, pf, pmv = self._contribution(M, V, sig, v, C, W, base + ti.Vector([a, c]), X,

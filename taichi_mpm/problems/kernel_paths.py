@@ -36,8 +36,8 @@ from pathlib import Path
 
 import taichi as ti
 
-from ..engine.cpus import available_cpus
-from ..engine.solver import KernelPath, Solver
+from ..engine.cpus import kernel_threads
+from ..engine.solver import KernelPath, Solver, default_path
 from ..references.cache import cache_dir
 
 log = logging.getLogger(__name__)
@@ -71,8 +71,8 @@ def size_class(n_points: int) -> int:
 
 
 def threads() -> int:
-    """The CPU threads the kernels run on."""
-    return min(ti.lang.impl.current_cfg().cpu_max_num_threads, available_cpus())
+    """The CPU threads the kernels run on (:func:`~taichi_mpm.engine.cpus.kernel_threads`)."""
+    return kernel_threads()
 
 
 def on_cpu() -> bool:
@@ -92,10 +92,8 @@ def choose(basis: str, n_points: int, build: Callable[[int, KernelPath], Solver]
     builds the calibration problem (about n points) on a forced path."""
     if _forced is not None:
         return _forced
-    if not on_cpu():
-        return KernelPath.SCATTER
-    if threads() == 1 or n_points < CALIBRATE_MIN_POINTS:
-        return KernelPath.FUSED
+    if not on_cpu() or threads() == 1 or n_points < CALIBRATE_MIN_POINTS:
+        return default_path(n_points)  # unmeasured: scatter on a GPU, else fused
     key = cache_key(basis, n_points)
     entry = _memory.get(key) or _read_cache().get(key)
     if entry is None or entry.get("path") not in {p.value for p in CANDIDATES}:
