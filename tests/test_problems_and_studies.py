@@ -43,9 +43,10 @@ MAIN_GRIDS = {
 }
 
 # every key (nested keys joined by '.') of a cantilever-elastic run's summary.json on main 81dc588
-# (taichi-mpm run cantilever-elastic --set t_end=0.05 --no-frames): outside checks read them
+# (taichi-mpm run cantilever-elastic --set t_end=0.05 --no-frames), plus 'dim' (added since,
+# the name the 3-D issue gives): outside checks read them
 CANTILEVER_SUMMARY_KEYS = {
-    'arch', 'basis', 'config_hash', 'critical_dt', 'diagnostics', 'diagnostics.bending_profile_error',
+    'arch', 'basis', 'config_hash', 'critical_dt', 'diagnostics', 'dim', 'diagnostics.bending_profile_error',
     'diagnostics.shear_profile_error', 'diagnostics.tip_error', 'diagnostics.tip_reference_fe',
     'diagnostics.tip_reference_kind', 'diagnostics.within_cell_scatter', 'diagnostics.wrong_signed_shear',
     'diagnostics.wrong_signed_shear.max_positive', 'diagnostics.wrong_signed_shear.point_fraction',
@@ -124,6 +125,7 @@ def test_cantilever_summary_keeps_every_key(tmp_path):
                  "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert _keys(summary) == CANTILEVER_SUMMARY_KEYS
+    assert summary["dim"] == 2
 
 
 def test_an_mms_summary_lists_no_beam_parameter(tmp_path):
