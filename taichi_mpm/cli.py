@@ -297,9 +297,9 @@ def list_text() -> str:
     lines += ["", f"material (--set material=NAME; default {MATERIALS.default.label}):"]
     lines += [f"  {m.label:24s} {m.help}" for m in MATERIALS]
     lines += ["", "parameters (--set NAME=VALUE; default = cantilever-elastic):"]
-    defaults = Config().to_dict()
-    lines += [f"  {name:20s} {str(defaults.get(name, getattr(Config(), name))):>14s}  {text}"
-              for name, text in PARAMETER_HELP.items()]
+    default = Config()  # (to_dict leaves out what the default problem and material do not read)
+    values = {name: getattr(default, name) for name in PARAMETER_HELP}
+    lines += [f"  {name:20s} {str(getattr(v, 'value', v)):>14s}  {PARAMETER_HELP[name]}" for name, v in values.items()]
     return "\n".join(lines)
 
 

@@ -412,7 +412,8 @@ PARAMETER_HELP: dict[str, str] = {
     "poisson_ratio": "Poisson's ratio nu [-], in (-1, 0.5)",
     "yield_stress": "von Mises yield stress sigma_0 [Pa]; inf = linear elastic",
     "plane": "out-of-plane idealisation: strain | stress",
-    "material": "constitutive model: elastic | von-mises | neo-hookean (finite kinematics only)",
+    "material": "constitutive model: elastic | von-mises | neo-hookean (finite kinematics only) | "
+                "drucker-prager | mohr-coulomb (friction_angle, cohesion, dilatancy_angle)",
     "kinematics": "strain measure: small (linearised) | finite (deformation gradient, objective)",
     "gravity": "body force per unit mass after the ramp, acting in -y [m/s^2]",
     "ramp_time": "duration of the gravity ramp [s]; 0 = sudden load",
